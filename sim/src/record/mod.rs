@@ -9,22 +9,23 @@
 //! [`read::Recording::open`] reads back.
 
 pub(crate) mod convert;
+pub(crate) mod encode;
 pub mod read;
 mod scene;
 mod sink;
 pub mod topics;
+mod wire;
 
-use std::borrow::Cow;
 use std::path::{Path, PathBuf};
 
 use foxglove::messages as fg;
-use nalgebra::{Isometry3, Point3};
+use nalgebra::Isometry3;
 
 use crate::channel::materials::MaterialTable;
-use crate::channel::{ErrorComponents, LinkClass, LinkOutcome, LinkPoses};
+use crate::channel::{LinkClass, LinkOutcome, LinkPoses};
 use crate::run::{ESTIMATORS, Observer, RunProgress, Simulation, UpdateResult};
 use crate::world::{ObjectKind, World};
-use convert::{pose, timestamp, transform};
+use encode::{MethodEstimate, Poses, UpdateEncoder, errors_json, pose_in_frame, ranges_json};
 use topics::frames;
 
 pub use sink::{McapSink, partial_path};
@@ -97,13 +98,17 @@ struct Channels {
 pub struct Recorder {
     sink: McapSink,
     channels: Channels,
-    robot_from_anchors: Vec<Isometry3<f64>>,
+    encoder: UpdateEncoder,
     materials: MaterialTable,
+    /// The latest exchange of each anchor, until the update that uses it.
     links: Vec<Option<(LinkOutcome, LinkPoses)>>,
+    /// This update's exchanges, in anchor order (kept to reuse its memory).
+    update_links: Vec<(LinkOutcome, LinkPoses)>,
     pedestrians: usize,
-    /// `/scene/dynamic`: its entities are frame-locked to frames `/tf` moves, so only their stamps
-    /// change.
-    dynamic_scene: fg::SceneUpdate,
+    /// world_from_pedestrian_i of this update (kept to reuse its memory).
+    pedestrian_poses: Vec<(usize, Isometry3<f64>)>,
+    /// The estimators with their index in the update, in name order (`/metrics/error`'s key order).
+    methods_by_name: Vec<(usize, &'static str)>,
     last_t: f64,
     error: Option<RecordError>,
 }
@@ -171,6 +176,9 @@ impl Recorder {
         )?;
 
         let anchors = sim.layout().len();
+        let mut methods_by_name: Vec<(usize, &'static str)> =
+            ESTIMATORS.iter().copied().enumerate().collect();
+        methods_by_name.sort_by_key(|(_, name)| *name);
         let mut recorder = Self {
             sink,
             channels: Channels {
@@ -183,11 +191,13 @@ impl Recorder {
                 errors,
                 estimates,
             },
-            robot_from_anchors: sim.robot_from_anchors().to_vec(),
+            encoder: UpdateEncoder::new(sim.robot_from_anchors(), 0, &[]),
             materials: sim.scenario().materials.clone(),
             links: vec![None; anchors],
+            update_links: Vec::with_capacity(anchors),
             pedestrians: sim.scenario().config.pedestrians.len(),
-            dynamic_scene: fg::SceneUpdate::default(),
+            pedestrian_poses: Vec::new(),
+            methods_by_name,
             last_t: 0.0,
             error: None,
         };
@@ -222,112 +232,64 @@ impl Recorder {
                 frame_from_world: world_from_frame.inverse(),
             }
         };
-        recorder.dynamic_scene = fg::SceneUpdate {
-            deletions: Vec::new(),
-            entities: scene::entities(world, &moving, 0.0, frame_of),
-        };
+        // Frame-locked to frames `/tf` moves: only their stamps change from update to update.
+        let dynamic = scene::entities(world, &moving, 0.0, frame_of);
+        recorder.encoder =
+            UpdateEncoder::new(sim.robot_from_anchors(), recorder.pedestrians, &dynamic);
         Ok(recorder)
     }
 
     fn write_update(&mut self, u: &UpdateResult, world: &World) -> Result<(), RecordError> {
         let t = u.t;
         self.last_t = t;
-        let links: Vec<(LinkOutcome, LinkPoses)> =
-            self.links.iter_mut().filter_map(Option::take).collect();
-        let world_from_robot = world.world_from_robot();
-        let world_from_tag = links
-            .iter()
-            .max_by(|a, b| a.0.t.total_cmp(&b.0.t))
-            .map_or(world.world_from_person(), |(_, p)| p.tag);
-
-        // /tf
-        let mut transforms =
-            Vec::with_capacity(self.robot_from_anchors.len() + 3 + self.pedestrians);
-        transforms.push(transform(
-            t,
-            frames::WORLD,
-            frames::BASE_LINK,
-            &world_from_robot,
-        ));
-        for (i, m) in self.robot_from_anchors.iter().enumerate() {
-            transforms.push(transform(t, frames::BASE_LINK, &frames::anchor(i), m));
-        }
-        transforms.push(transform(
-            t,
-            frames::WORLD,
-            frames::PERSON,
-            &world.world_from_person(),
-        ));
-        transforms.push(transform(t, frames::WORLD, frames::TAG, &world_from_tag));
-        for i in 0..self.pedestrians {
-            if let Some(p) = world.world_from_pedestrian(i) {
-                transforms.push(transform(t, frames::WORLD, &frames::pedestrian(i), &p));
-            }
-        }
-        self.sink
-            .write_protobuf(self.channels.tf, t, &fg::FrameTransforms { transforms })?;
-
-        // Scene: what moves (frame-locked, so the same bytes each time), and the links.
-        for e in &mut self.dynamic_scene.entities {
-            e.timestamp = Some(timestamp(t));
-        }
-        self.sink
-            .write_protobuf(self.channels.scene_dynamic, t, &self.dynamic_scene)?;
-        let lines = fg::SceneUpdate {
-            deletions: Vec::new(),
-            entities: links
+        self.update_links.clear();
+        self.update_links
+            .extend(self.links.iter_mut().filter_map(Option::take));
+        let links = &self.update_links;
+        self.pedestrian_poses.clear();
+        self.pedestrian_poses.extend(
+            (0..self.pedestrians).filter_map(|i| world.world_from_pedestrian(i).map(|p| (i, p))),
+        );
+        let poses = Poses {
+            robot: world.world_from_robot(),
+            person: world.world_from_person(),
+            tag: links
                 .iter()
-                .map(|(l, p)| scene::link_entity(l, p, t))
-                .collect(),
+                .max_by(|a, b| a.0.t.total_cmp(&b.0.t))
+                .map_or(world.world_from_person(), |(_, p)| p.tag),
+            pedestrians: &self.pedestrian_poses,
         };
-        self.sink
-            .write_protobuf(self.channels.scene_links, t, &lines)?;
+        let (sink, c, encoder) = (&mut self.sink, &self.channels, &mut self.encoder);
 
+        sink.write_with(c.tf, t, |b| encoder.tf(b, t, &poses))?;
+        // Scene: what moves (frame-locked, so the same bytes but for the stamps), and the links.
+        sink.write_with(c.scene_dynamic, t, |b| encoder.scene_dynamic(b, t))?;
+        sink.write_with(c.scene_links, t, |b| encoder.scene_links(b, t, links))?;
         // Truth and estimates, in base_link.
-        let in_robot = |p: &Point3<f64>| fg::PoseInFrame {
-            timestamp: Some(timestamp(t)),
-            frame_id: frames::BASE_LINK.into(),
-            pose: Some(pose(&Isometry3::translation(p.x, p.y, p.z))),
-        };
-        self.sink
-            .write_protobuf(self.channels.truth, t, &in_robot(&u.truth_in_robot))?;
-        for (i, estimate) in u.estimates.iter().enumerate() {
-            if let (Some(p), Some(&channel)) = (estimate, self.channels.estimates.get(i)) {
-                self.sink.write_protobuf(channel, t, &in_robot(p))?;
+        sink.write_with(c.truth, t, |b| {
+            pose_in_frame(b, t, frames::BASE_LINK, &u.truth_in_robot)
+        })?;
+        for (estimate, &channel) in u.estimates.iter().zip(&c.estimates) {
+            if let Some(p) = estimate {
+                sink.write_with(channel, t, |b| pose_in_frame(b, t, frames::BASE_LINK, p))?;
             }
         }
-
         // JSON series.
-        let ranges = topics::RangesMessage {
-            t_s: t,
-            anchors: links
-                .iter()
-                .map(|(l, _)| anchor_range(l, &self.materials))
-                .collect(),
-        };
-        self.sink.write_json(self.channels.ranges, t, &ranges)?;
-        let errors = topics::ErrorMessage {
-            t_s: t,
-            truth_m: topics::Xyz {
-                x: u.truth_in_robot.x,
-                y: u.truth_in_robot.y,
-                z: u.truth_in_robot.z,
-            },
-            group: Cow::Borrowed(group_of(&u.classes)),
-            methods: ESTIMATORS
-                .iter()
-                .zip(&u.estimates)
-                .map(|(name, e)| {
-                    let error = topics::MethodError {
-                        error_m: e.map(|p| (p.xy() - u.truth_in_robot.xy()).norm()),
-                        x_m: e.map(|p| p.x),
-                        y_m: e.map(|p| p.y),
-                    };
-                    (Cow::Borrowed(*name), error)
-                })
-                .collect(),
-        };
-        self.sink.write_json(self.channels.errors, t, &errors)
+        sink.write_with(c.ranges, t, |b| ranges_json(b, t, links, &self.materials))?;
+        let mut methods = [MethodEstimate {
+            name: "",
+            estimate: None,
+        }; ESTIMATORS.len()];
+        for (slot, &(i, name)) in methods.iter_mut().zip(&self.methods_by_name) {
+            *slot = MethodEstimate {
+                name,
+                estimate: u.estimates.get(i).copied().flatten(),
+            };
+        }
+        let group = group_of(&u.classes);
+        sink.write_with(c.errors, t, |b| {
+            errors_json(b, t, &u.truth_in_robot, group, &methods)
+        })
     }
 
     /// The first error met while recording, if any (the run goes on without the recording).
@@ -359,37 +321,6 @@ impl Recorder {
     /// For an interrupted run: writes the summary (marked incomplete) but keeps the `.partial` name.
     pub fn finish_partial(self, progress: RunProgress) -> Result<RecordingSummary, RecordError> {
         self.end(progress)?.finish_partial()
-    }
-}
-
-/// The error split at 1 µm resolution: far below what any part means physically (the timestamp tick
-/// alone is 4.7 mm), and it halves the bytes of `/uwb/ranges`. Ranges keep full precision (replay
-/// reproduces a run from them).
-fn to_micrometres(c: &ErrorComponents) -> ErrorComponents {
-    c.map(|x| (x * 1e6).round() / 1e6)
-}
-
-fn anchor_range(l: &LinkOutcome, materials: &MaterialTable) -> topics::AnchorRange<'static> {
-    topics::AnchorRange {
-        anchor: l.anchor,
-        t_s: l.t,
-        range_m: l.range_m,
-        true_range_m: l.true_range_m,
-        class: Cow::Borrowed(l.class.name()),
-        error_m: l.range_m.map(|r| r - l.true_range_m),
-        components: to_micrometres(&l.components),
-        first_path_power_dbm: Some(l.first_path_power_dbm)
-            .filter(|p| p.is_finite())
-            .map(|p| (p * 100.0).round() / 100.0),
-        path_length_m: l.path_length_m,
-        crossed: l
-            .crossed
-            .iter()
-            .map(|(m, t)| topics::Crossed {
-                material: Cow::Owned(materials.get(*m).name.clone()),
-                thickness_m: *t,
-            })
-            .collect(),
     }
 }
 

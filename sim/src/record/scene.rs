@@ -1,5 +1,5 @@
-//! Scene entities for Foxglove's 3D panel: the colliders exactly as the ray casts see them, and one
-//! line per anchor→tag link.
+//! Scene entities for Foxglove's 3D panel: the colliders exactly as the ray casts see them, and the
+//! colours of the link classes (the links' lines are written by [`super::encode`]).
 
 use std::f64::consts::FRAC_PI_2;
 
@@ -8,7 +8,7 @@ use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 
 use super::convert::{color, point, pose, timestamp};
 use super::topics::frames;
-use crate::channel::{LinkClass, LinkOutcome, LinkPoses};
+use crate::channel::LinkClass;
 use crate::world::{ColliderView, ObjectKind, ShapeView, World};
 
 /// The entity id of an object's colliders: `obstacle/<i>`, `robot`, `person`, `pedestrian/<i>`.
@@ -181,50 +181,5 @@ pub fn class_color(class: LinkClass) -> fg::Color {
         LinkClass::BodyBlocked => color(1.00, 0.55, 0.10, 1.0),
         LinkClass::HardNlos => color(0.90, 0.15, 0.15, 1.0),
         LinkClass::Lost => color(0.55, 0.55, 0.55, 0.6),
-    }
-}
-
-/// The entity `link/<anchor>`: a line from the anchor's antenna to the tag's at the exchange, and the
-/// range as text at its middle.
-pub fn link_entity(link: &LinkOutcome, poses: &LinkPoses, t_s: f64) -> fg::SceneEntity {
-    let a = Point3::from(poses.anchor.translation.vector);
-    let b = Point3::from(poses.tag.translation.vector);
-    let c = class_color(link.class);
-    let text = match link.range_m {
-        Some(r) => format!("A{} {:.2} m {}", link.anchor, r, link.class.name()),
-        None => format!("A{} lost", link.anchor),
-    };
-    let middle = nalgebra::center(&a, &b);
-    fg::SceneEntity {
-        timestamp: Some(timestamp(t_s)),
-        frame_id: frames::WORLD.into(),
-        id: format!("link/{}", link.anchor),
-        lines: vec![fg::LinePrimitive {
-            r#type: fg::line_primitive::Type::LineList as i32,
-            pose: Some(pose(&Isometry3::identity())),
-            thickness: if link.class == LinkClass::Lost {
-                0.01
-            } else {
-                0.03
-            },
-            scale_invariant: false,
-            points: vec![point(&a), point(&b)],
-            color: Some(c),
-            colors: Vec::new(),
-            indices: Vec::new(),
-        }],
-        texts: vec![fg::TextPrimitive {
-            pose: Some(pose(&Isometry3::translation(
-                middle.x,
-                middle.y,
-                middle.z + 0.1,
-            ))),
-            billboard: true,
-            font_size: 12.0,
-            scale_invariant: true,
-            color: Some(c),
-            text,
-        }],
-        ..Default::default()
     }
 }

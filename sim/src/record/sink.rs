@@ -286,6 +286,18 @@ impl McapSink {
         self.message(channel, t_s, start)
     }
 
+    /// One message whose payload `encode` appends to the buffer it is given.
+    pub fn write_with(
+        &mut self,
+        channel: u16,
+        t_s: f64,
+        encode: impl FnOnce(&mut Vec<u8>),
+    ) -> Result<(), RecordError> {
+        let start = self.batch.bytes.len();
+        encode(&mut self.batch.bytes);
+        self.message(channel, t_s, start)
+    }
+
     /// One protobuf message.
     pub fn write_protobuf(
         &mut self,
