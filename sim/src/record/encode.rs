@@ -1,7 +1,7 @@
 //! The messages of one update, encoded straight into the sink's buffer with the writers of
 //! [`super::wire`]; what never changes between updates (the anchors' mounts, the frame-locked bodies)
-//! is encoded once. The bytes are those prost and serde_json give for the Foxglove types and
-//! [`super::topics`]' messages: the tests below compare them on real runs.
+//! is encoded once. The protobuf bytes are those prost gives for the Foxglove types, and the JSON reads
+//! back as [`super::topics`]' messages: the tests below compare them on real runs.
 
 use foxglove::messages as fg;
 use nalgebra::{Isometry3, Point3, UnitQuaternion};
@@ -14,15 +14,36 @@ use super::wire::{Json, Proto};
 use crate::channel::materials::MaterialTable;
 use crate::channel::{LinkClass, LinkOutcome, LinkPoses};
 
-/// google.protobuf-style foxglove.Timestamp { sec = 1, nsec = 2 } of simulated time `t_s`.
-fn timestamp(p: &mut Proto<'_>, field: u8, t_s: f64) {
-    let ns = nanos(t_s);
-    let sec = u32::try_from(ns / 1_000_000_000).unwrap_or(u32::MAX);
-    let nsec = (ns % 1_000_000_000) as u32;
-    p.message(field, |p| {
+/// The fields of the foxglove.Timestamp { sec = 1, nsec = 2 } of a simulated time, encoded once for
+/// the dozens of stamps of an update.
+#[derive(Debug, Clone, Copy)]
+pub struct Stamp {
+    bytes: [u8; 12],
+    len: usize,
+}
+
+impl Stamp {
+    /// The stamp of simulated time `t_s`.
+    pub fn of(t_s: f64) -> Self {
+        let ns = nanos(t_s);
+        let sec = u32::try_from(ns / 1_000_000_000).unwrap_or(u32::MAX);
+        let nsec = (ns % 1_000_000_000) as u32;
+        let mut fields = Vec::with_capacity(12);
+        let p = &mut Proto(&mut fields);
         p.uint32(1, sec);
         p.uint32(2, nsec);
-    });
+        let mut bytes = [0; 12];
+        bytes[..fields.len()].copy_from_slice(&fields);
+        Self {
+            bytes,
+            len: fields.len(),
+        }
+    }
+
+    /// As message field `field`.
+    fn write(&self, p: &mut Proto<'_>, field: u8) {
+        p.message(field, |p| p.encoded(&self.bytes[..self.len]));
+    }
 }
 
 /// foxglove.Vector3 and foxglove.Point3 { x = 1, y = 2, z = 3 }.
@@ -68,13 +89,13 @@ fn color(p: &mut Proto<'_>, field: u8, c: &fg::Color) {
 fn frame_transform(
     p: &mut Proto<'_>,
     field: u8,
-    t_s: f64,
+    stamp: &Stamp,
     parent: &str,
     child: &str,
     parent_from_child: &Isometry3<f64>,
 ) {
     p.message(field, |p| {
-        timestamp(p, 1, t_s);
+        stamp.write(p, 1);
         p.string(2, parent);
         p.string(3, child);
         let v = &parent_from_child.translation.vector;
@@ -84,9 +105,9 @@ fn frame_transform(
 }
 
 /// A foxglove.PoseInFrame { timestamp = 1, frame_id = 2, pose = 3 }: a position in `frame`.
-pub fn pose_in_frame(out: &mut Vec<u8>, t_s: f64, frame: &str, position: &Point3<f64>) {
+pub fn pose_in_frame(out: &mut Vec<u8>, stamp: &Stamp, frame: &str, position: &Point3<f64>) {
     let p = &mut Proto(out);
-    timestamp(p, 1, t_s);
+    stamp.write(p, 1);
     p.string(2, frame);
     pose(
         p,
@@ -145,26 +166,17 @@ pub fn errors_json(
     methods: &[MethodEstimate<'_>],
 ) {
     let j = &mut Json(out);
-    j.raw("{");
-    j.key("t_s");
+    j.raw("{\"t_s\":");
     j.number(t_s);
-    j.raw(",");
-    j.key("truth_m");
-    j.raw("{");
-    j.key("x");
+    j.raw(",\"truth_m\":{\"x\":");
     j.number(truth.x);
-    j.raw(",");
-    j.key("y");
+    j.raw(",\"y\":");
     j.number(truth.y);
-    j.raw(",");
-    j.key("z");
+    j.raw(",\"z\":");
     j.number(truth.z);
-    j.raw("},");
-    j.key("group");
+    j.raw("},\"group\":");
     j.string(group);
-    j.raw(",");
-    j.key("methods");
-    j.raw("{");
+    j.raw(",\"methods\":{");
     for (i, m) in methods.iter().enumerate() {
         debug_assert!(
             i == 0 || methods[i - 1].name < m.name,
@@ -176,13 +188,11 @@ pub fn errors_json(
         j.string(m.name);
         j.raw(":{");
         if let Some(e) = m.estimate {
-            j.key("error_m");
+            j.raw("\"error_m\":");
             j.number((e.xy() - truth.xy()).norm());
-            j.raw(",");
-            j.key("x_m");
+            j.raw(",\"x_m\":");
             j.number(e.x);
-            j.raw(",");
-            j.key("y_m");
+            j.raw(",\"y_m\":");
             j.number(e.y);
         }
         j.raw("}");
@@ -190,75 +200,62 @@ pub fn errors_json(
     j.raw("}}");
 }
 
-/// The error components as recorded: at 1 µm, far below what any part means physically (the
+/// The error components are recorded at 1 µm: far below what any part means physically (the
 /// timestamp tick alone is 4.7 mm), which halves the bytes of `/uwb/ranges`. Ranges keep full
 /// precision (replay reproduces a run from them).
-pub fn to_micrometres(x: f64) -> f64 {
-    (x * 1e6).round() / 1e6
-}
+const COMPONENT_DECIMALS: u32 = 6;
+/// The first-path power is recorded at 0.01 dB.
+const POWER_DECIMALS: u32 = 2;
 
-/// The first-path power as recorded: absent when not finite, else at 0.01 dB.
-pub fn recorded_power(dbm: f64) -> Option<f64> {
-    Some(dbm)
-        .filter(|p| p.is_finite())
-        .map(|p| (p * 100.0).round() / 100.0)
+/// `x` in whole units of 10^−`decimals`.
+fn units(x: f64, decimals: u32) -> f64 {
+    (x * 10f64.powi(decimals as i32)).round()
 }
 
 /// One anchor's entry of `/uwb/ranges` ([`super::topics::AnchorRange`]).
 fn anchor_json(j: &mut Json<'_>, l: &LinkOutcome, materials: &MaterialTable) {
-    j.raw("{");
-    j.key("anchor");
+    j.raw("{\"anchor\":");
     j.integer(l.anchor);
-    j.raw(",");
-    j.key("t_s");
+    j.raw(",\"t_s\":");
     j.number(l.t);
     if let Some(r) = l.range_m {
-        j.raw(",");
-        j.key("range_m");
+        j.raw(",\"range_m\":");
         j.number(r);
     }
-    j.raw(",");
-    j.key("true_range_m");
+    j.raw(",\"true_range_m\":");
     j.number(l.true_range_m);
-    j.raw(",");
-    j.key("class");
+    j.raw(",\"class\":");
     j.string(l.class.name());
     if let Some(r) = l.range_m {
-        j.raw(",");
-        j.key("error_m");
+        j.raw(",\"error_m\":");
         j.number(r - l.true_range_m);
     }
-    j.raw(",");
-    j.key("components");
-    j.raw("{");
+    j.raw(",\"components\":{");
     for (i, (name, v)) in l.components.fields().iter().enumerate() {
-        if i > 0 {
-            j.raw(",");
-        }
-        j.key(name);
-        j.number(to_micrometres(*v));
+        j.raw(if i == 0 { "\"" } else { ",\"" });
+        j.raw(name);
+        j.raw("\":");
+        j.fixed(units(*v, COMPONENT_DECIMALS), COMPONENT_DECIMALS);
     }
     j.raw("}");
-    if let Some(p) = recorded_power(l.first_path_power_dbm) {
-        j.raw(",");
-        j.key("first_path_power_dbm");
-        j.number(p);
+    if l.first_path_power_dbm.is_finite() {
+        j.raw(",\"first_path_power_dbm\":");
+        j.fixed(
+            units(l.first_path_power_dbm, POWER_DECIMALS),
+            POWER_DECIMALS,
+        );
     }
-    j.raw(",");
-    j.key("path_length_m");
+    j.raw(",\"path_length_m\":");
     j.number(l.path_length_m);
-    j.raw(",");
-    j.key("crossed");
-    j.raw("[");
+    j.raw(",\"crossed\":[");
     for (i, (m, t)) in l.crossed.iter().enumerate() {
-        if i > 0 {
-            j.raw(",");
-        }
-        j.raw("{");
-        j.key("material");
+        j.raw(if i == 0 {
+            "{\"material\":"
+        } else {
+            ",{\"material\":"
+        });
         j.string(&materials.get(*m).name);
-        j.raw(",");
-        j.key("thickness_m");
+        j.raw(",\"thickness_m\":");
         j.number(*t);
         j.raw("}");
     }
@@ -273,12 +270,9 @@ pub fn ranges_json(
     materials: &MaterialTable,
 ) {
     let j = &mut Json(out);
-    j.raw("{");
-    j.key("t_s");
+    j.raw("{\"t_s\":");
     j.number(t_s);
-    j.raw(",");
-    j.key("anchors");
-    j.raw("[");
+    j.raw(",\"anchors\":[");
     for (i, (l, _)) in links.iter().enumerate() {
         if i > 0 {
             j.raw(",");
@@ -292,7 +286,7 @@ pub fn ranges_json(
 /// texts = 13 }: the line from the anchor's antenna to the tag's, and the label at its middle.
 fn link_entity(
     p: &mut Proto<'_>,
-    t_s: f64,
+    stamp: &Stamp,
     id: &str,
     label: &str,
     link: &LinkOutcome,
@@ -302,7 +296,7 @@ fn link_entity(
     let b = poses.tag.translation.vector;
     let c = class_color(link.class);
     p.message(2, |p| {
-        timestamp(p, 1, t_s);
+        stamp.write(p, 1);
         p.string(2, frames::WORLD);
         p.string(3, id);
         // foxglove.LinePrimitive { type = 1, pose = 2, thickness = 3, points = 5, color = 6 }.
@@ -407,38 +401,43 @@ impl UpdateEncoder {
 
     /// `/tf`: a foxglove.FrameTransforms { transforms = 1 } of world→base_link, base_link→anchor_i,
     /// world→person, world→tag and world→pedestrian_i.
-    pub fn tf(&self, out: &mut Vec<u8>, t_s: f64, poses: &Poses<'_>) {
+    pub fn tf(&self, out: &mut Vec<u8>, stamp: &Stamp, poses: &Poses<'_>) {
         let p = &mut Proto(out);
-        frame_transform(p, 1, t_s, frames::WORLD, frames::BASE_LINK, &poses.robot);
+        frame_transform(p, 1, stamp, frames::WORLD, frames::BASE_LINK, &poses.robot);
         for mount in &self.anchor_mounts {
             p.message(1, |p| {
-                timestamp(p, 1, t_s);
+                stamp.write(p, 1);
                 p.encoded(mount);
             });
         }
-        frame_transform(p, 1, t_s, frames::WORLD, frames::PERSON, &poses.person);
-        frame_transform(p, 1, t_s, frames::WORLD, frames::TAG, &poses.tag);
+        frame_transform(p, 1, stamp, frames::WORLD, frames::PERSON, &poses.person);
+        frame_transform(p, 1, stamp, frames::WORLD, frames::TAG, &poses.tag);
         for (i, at) in poses.pedestrians {
             if let Some(frame) = self.pedestrian_frames.get(*i) {
-                frame_transform(p, 1, t_s, frames::WORLD, frame, at);
+                frame_transform(p, 1, stamp, frames::WORLD, frame, at);
             }
         }
     }
 
     /// `/scene/dynamic`: a foxglove.SceneUpdate { entities = 2 } of the frame-locked bodies, stamped
     /// `t_s`.
-    pub fn scene_dynamic(&self, out: &mut Vec<u8>, t_s: f64) {
+    pub fn scene_dynamic(&self, out: &mut Vec<u8>, stamp: &Stamp) {
         let p = &mut Proto(out);
         for entity in &self.dynamic_entities {
             p.message(2, |p| {
-                timestamp(p, 1, t_s);
+                stamp.write(p, 1);
                 p.encoded(entity);
             });
         }
     }
 
     /// `/scene/links`: a foxglove.SceneUpdate of one line per link.
-    pub fn scene_links(&mut self, out: &mut Vec<u8>, t_s: f64, links: &[(LinkOutcome, LinkPoses)]) {
+    pub fn scene_links(
+        &mut self,
+        out: &mut Vec<u8>,
+        stamp: &Stamp,
+        links: &[(LinkOutcome, LinkPoses)],
+    ) {
         let p = &mut Proto(out);
         for (link, poses) in links {
             link_label(&mut self.label, link);
@@ -446,7 +445,7 @@ impl UpdateEncoder {
                 .link_ids
                 .get(link.anchor)
                 .map_or("link", String::as_str);
-            link_entity(p, t_s, id, &self.label, link, poses);
+            link_entity(p, stamp, id, &self.label, link, poses);
         }
     }
 }
@@ -454,7 +453,8 @@ impl UpdateEncoder {
 #[cfg(test)]
 mod tests {
     //! Every message of real runs, encoded here and by prost / serde_json from the Foxglove types and
-    //! `topics`' structs (what the recording wrote before these encoders), must be the same bytes.
+    //! `topics`' structs (what the recording wrote before these encoders): the protobuf bytes must be
+    //! the same, the JSON must read back as the same values.
 
     use std::borrow::Cow;
     use std::collections::BTreeMap;
@@ -466,6 +466,18 @@ mod tests {
     use crate::run::{ESTIMATORS, Observer, Simulation, UpdateResult};
     use crate::scenario::Scenario;
     use crate::world::{ObjectKind, World};
+
+    /// An error component as recorded before: rounded to 1 µm.
+    fn to_micrometres(x: f64) -> f64 {
+        (x * 1e6).round() / 1e6
+    }
+
+    /// The first-path power as recorded before: absent when not finite, else at 0.01 dB.
+    fn recorded_power(dbm: f64) -> Option<f64> {
+        Some(dbm)
+            .filter(|p| p.is_finite())
+            .map(|p| (p * 100.0).round() / 100.0)
+    }
 
     fn reference_link_entity(link: &LinkOutcome, poses: &LinkPoses, t_s: f64) -> fg::SceneEntity {
         let a = Point3::from(poses.anchor.translation.vector);
@@ -569,8 +581,9 @@ mod tests {
                 pedestrians: &pedestrians,
             };
 
+            let stamp = Stamp::of(t);
             let mut ours = Vec::new();
-            self.encoder.tf(&mut ours, t, &poses);
+            self.encoder.tf(&mut ours, &stamp, &poses);
             let mut transforms = vec![transform(t, frames::WORLD, frames::BASE_LINK, &poses.robot)];
             for (i, m) in self.mounts.iter().enumerate() {
                 transforms.push(transform(t, frames::BASE_LINK, &frames::anchor(i), m));
@@ -587,14 +600,14 @@ mod tests {
             );
 
             ours.clear();
-            self.encoder.scene_dynamic(&mut ours, t);
+            self.encoder.scene_dynamic(&mut ours, &stamp);
             for e in &mut self.dynamic.entities {
                 e.timestamp = Some(fg_timestamp(t));
             }
             assert_eq!(ours, self.dynamic.encode_to_vec(), "/scene/dynamic at {t}");
 
             ours.clear();
-            self.encoder.scene_links(&mut ours, t, &links);
+            self.encoder.scene_links(&mut ours, &stamp, &links);
             let lines = fg::SceneUpdate {
                 deletions: Vec::new(),
                 entities: links
@@ -605,7 +618,7 @@ mod tests {
             assert_eq!(ours, lines.encode_to_vec(), "/scene/links at {t}");
 
             ours.clear();
-            pose_in_frame(&mut ours, t, frames::BASE_LINK, &u.truth_in_robot);
+            pose_in_frame(&mut ours, &stamp, frames::BASE_LINK, &u.truth_in_robot);
             let truth = fg::PoseInFrame {
                 timestamp: Some(fg_timestamp(t)),
                 frame_id: frames::BASE_LINK.into(),
@@ -626,11 +639,10 @@ mod tests {
                     .map(|(l, _)| reference_anchor_range(l, &self.materials))
                     .collect(),
             };
-            assert_eq!(
-                String::from_utf8(ours.clone()).unwrap(),
-                serde_json::to_string(&ranges).unwrap(),
-                "/uwb/ranges at {t}"
-            );
+            // The same values (components and power are written in fixed point, not by serde_json's
+            // float formatter): read back into the message type, unknown fields refused.
+            let read: topics::RangesMessage<'_> = serde_json::from_slice(&ours).unwrap();
+            assert_eq!(read, ranges, "/uwb/ranges at {t}");
 
             ours.clear();
             let mut methods: Vec<MethodEstimate<'_>> = ESTIMATORS
@@ -701,7 +713,7 @@ mod tests {
     }
 
     #[test]
-    fn every_message_of_real_runs_has_the_bytes_prost_and_serde_json_give() {
+    fn every_message_of_real_runs_matches_prost_and_serde_json() {
         // The office crosses materials (soft NLOS), the crowd has pedestrians and body blocking, the
         // warehouse hard NLOS and lost links.
         let mut classes = Vec::new();

@@ -25,7 +25,9 @@ use crate::channel::materials::MaterialTable;
 use crate::channel::{LinkClass, LinkOutcome, LinkPoses};
 use crate::run::{ESTIMATORS, Observer, RunProgress, Simulation, UpdateResult};
 use crate::world::{ObjectKind, World};
-use encode::{MethodEstimate, Poses, UpdateEncoder, errors_json, pose_in_frame, ranges_json};
+use encode::{
+    MethodEstimate, Poses, Stamp, UpdateEncoder, errors_json, pose_in_frame, ranges_json,
+};
 use topics::frames;
 
 pub use sink::{McapSink, partial_path};
@@ -260,18 +262,21 @@ impl Recorder {
             pedestrians: &self.pedestrian_poses,
         };
         let (sink, c, encoder) = (&mut self.sink, &self.channels, &mut self.encoder);
+        let stamp = &Stamp::of(t);
 
-        sink.write_with(c.tf, t, |b| encoder.tf(b, t, &poses))?;
+        sink.write_with(c.tf, t, |b| encoder.tf(b, stamp, &poses))?;
         // Scene: what moves (frame-locked, so the same bytes but for the stamps), and the links.
-        sink.write_with(c.scene_dynamic, t, |b| encoder.scene_dynamic(b, t))?;
-        sink.write_with(c.scene_links, t, |b| encoder.scene_links(b, t, links))?;
+        sink.write_with(c.scene_dynamic, t, |b| encoder.scene_dynamic(b, stamp))?;
+        sink.write_with(c.scene_links, t, |b| encoder.scene_links(b, stamp, links))?;
         // Truth and estimates, in base_link.
         sink.write_with(c.truth, t, |b| {
-            pose_in_frame(b, t, frames::BASE_LINK, &u.truth_in_robot)
+            pose_in_frame(b, stamp, frames::BASE_LINK, &u.truth_in_robot)
         })?;
         for (estimate, &channel) in u.estimates.iter().zip(&c.estimates) {
             if let Some(p) = estimate {
-                sink.write_with(channel, t, |b| pose_in_frame(b, t, frames::BASE_LINK, p))?;
+                sink.write_with(channel, t, |b| {
+                    pose_in_frame(b, stamp, frames::BASE_LINK, p)
+                })?;
             }
         }
         // JSON series.

@@ -26,6 +26,9 @@ pub fn partial_path(path: &Path) -> PathBuf {
 
 type Writer = mcap::Writer<BufWriter<File>>;
 
+/// Bytes per write to the file: fewer system calls than the default 8 KiB.
+const WRITE_BUFFER: usize = 256 * 1024;
+
 /// Records handed to the writer thread at a time (fewer hand-overs).
 const BATCH: usize = 256;
 /// Batches in flight before the simulation waits for the writer (bounds memory to a few MB).
@@ -80,7 +83,8 @@ enum State {
 pub struct McapSink {
     state: State,
     batch: Batch,
-    sequences: BTreeMap<u16, u32>,
+    /// The next sequence number of each channel, by channel id (ids are small and dense).
+    sequences: Vec<u32>,
     partial: PathBuf,
     target: PathBuf,
     messages: u64,
@@ -115,7 +119,7 @@ impl McapSink {
             .chunk_size(Some(CHUNK_BYTES))
             .profile("")
             .library(format!("uwbsim {}", env!("CARGO_PKG_VERSION")))
-            .create(BufWriter::new(file))
+            .create(BufWriter::with_capacity(WRITE_BUFFER, file))
             .map_err(|source| RecordError::Mcap {
                 path: partial.clone(),
                 source,
@@ -123,7 +127,7 @@ impl McapSink {
         Ok(Self {
             state: State::Local(Box::new(writer)),
             batch: Batch::default(),
-            sequences: BTreeMap::new(),
+            sequences: Vec::new(),
             partial,
             target: target.to_path_buf(),
             messages: 0,
@@ -257,7 +261,11 @@ impl McapSink {
     }
 
     fn header(&mut self, channel: u16, t_s: f64) -> mcap::records::MessageHeader {
-        let sequence = self.sequences.entry(channel).or_insert(0);
+        let index = usize::from(channel);
+        if self.sequences.len() <= index {
+            self.sequences.resize(index + 1, 0);
+        }
+        let sequence = &mut self.sequences[index];
         let header = mcap::records::MessageHeader {
             channel_id: channel,
             sequence: *sequence,
@@ -329,7 +337,12 @@ impl McapSink {
         self.messages
     }
 
-    /// Writes the summary and syncs, keeping the `.partial` name.
+    /// Writes the summary, keeping the `.partial` name.
+    ///
+    /// No fsync: the rename that follows guards against an interrupted or killed run, which is what a
+    /// recording meets; making it durable against a power cut would cost more than a short run
+    /// itself (6 ms for a 10-minute recording here). A file cut by a power loss lacks its summary and
+    /// footer, which every MCAP reader, [`super::read::Recording::open`] included, reports.
     fn close(mut self) -> Result<RecordingSummary, RecordError> {
         let mut writer = self.join()?;
         // Whatever is left: on this thread, after everything the writer thread wrote.
@@ -342,7 +355,6 @@ impl McapSink {
         let mut out = writer.into_inner();
         out.flush().map_err(io)?;
         let file = out.into_inner().map_err(|e| io(e.into_error()))?;
-        file.sync_all().map_err(io)?;
         let bytes = file.metadata().map_or(0, |m| m.len());
         Ok(RecordingSummary {
             path: self.partial,

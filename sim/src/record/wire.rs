@@ -3,9 +3,10 @@
 //!
 //! Why not prost and serde_json for every message: a recording writes eleven messages per update, and
 //! building prost structs (strings, vectors) then encoding them, or serialising with serde (every key
-//! escaped at run time), cost more than the simulation itself. These writers allocate nothing and give
-//! the same bytes: prost's (fields in tag order, proto3 defaults left out) and serde_json's (shortest
-//! round-trip numbers, `null` for a non-finite one). The tests in `record::encode` hold them to that.
+//! escaped at run time), cost more than the simulation itself. These writers allocate nothing. The
+//! protobuf bytes are prost's (fields in tag order, proto3 defaults left out); JSON numbers are
+//! serde_json's (shortest round-trip form, `null` when not finite), or fixed point for values
+//! recorded at a set resolution. The tests in `record::encode` hold them to that on real runs.
 
 /// A protobuf message being written at the end of a buffer.
 pub struct Proto<'a>(pub &'a mut Vec<u8>);
@@ -80,11 +81,19 @@ impl Proto<'_> {
         if len < 0x80 {
             self.0[at] = len as u8;
         } else {
-            let mut length = Vec::with_capacity(4);
-            Proto(&mut length).varint(len as u64);
-            self.0.resize(end + length.len() - 1, 0);
-            self.0.copy_within(at + 1..end, at + length.len());
-            self.0[at..at + length.len()].copy_from_slice(&length);
+            let mut length = [0u8; 10];
+            let mut n = 0;
+            let mut v = len;
+            while v >= 0x80 {
+                length[n] = (v as u8) | 0x80;
+                v >>= 7;
+                n += 1;
+            }
+            length[n] = v as u8;
+            n += 1;
+            self.0.resize(end + n - 1, 0);
+            self.0.copy_within(at + 1..end, at + n);
+            self.0[at..at + n].copy_from_slice(&length[..n]);
         }
     }
 
@@ -113,6 +122,52 @@ impl Json<'_> {
         }
     }
 
+    /// The decimal `units`·10^−`decimals` (`units` a whole number) in its shortest digits: how a
+    /// value rounded to that resolution is written, at a fraction of a float formatter's cost. It
+    /// reads back as `units / 10^decimals`, the value rounded.
+    pub fn fixed(&mut self, units: f64, decimals: u32) {
+        if units == 0.0 {
+            // Most error components of most links.
+            return self.0.push(b'0');
+        }
+        if !(units.abs() < 1e15) {
+            return self.number(units / 10f64.powi(decimals as i32));
+        }
+        // Digits from the last, into a stack buffer: sign, ≤ 15 digits, the point.
+        let mut n = units.abs() as u64;
+        let negative = units < 0.0 && n != 0;
+        let mut text = [0u8; 24];
+        let mut at = text.len();
+        let mut fraction = false;
+        for _ in 0..decimals {
+            let digit = (n % 10) as u8;
+            n /= 10;
+            // Trailing zeros of the fraction are left out.
+            if fraction || digit != 0 {
+                at -= 1;
+                text[at] = b'0' + digit;
+                fraction = true;
+            }
+        }
+        if fraction {
+            at -= 1;
+            text[at] = b'.';
+        }
+        loop {
+            at -= 1;
+            text[at] = b'0' + (n % 10) as u8;
+            n /= 10;
+            if n == 0 {
+                break;
+            }
+        }
+        if negative {
+            at -= 1;
+            text[at] = b'-';
+        }
+        self.0.extend_from_slice(&text[at..]);
+    }
+
     /// A non-negative integer.
     pub fn integer(&mut self, v: usize) {
         self.raw(itoa::Buffer::new().format(v));
@@ -128,13 +183,6 @@ impl Json<'_> {
             // A Vec takes every byte, and a &str always serialises.
             let _ = serde_json::to_writer(&mut *self.0, s);
         }
-    }
-
-    /// `"key":`.
-    pub fn key(&mut self, key: &str) {
-        self.0.push(b'"');
-        self.raw(key);
-        self.raw("\":");
     }
 }
 
@@ -192,6 +240,28 @@ mod tests {
             let mut ours = Vec::new();
             Json(&mut ours).number(v);
             assert_eq!(ours, serde_json::to_vec(&v).unwrap(), "{v}");
+        }
+    }
+
+    #[test]
+    fn a_fixed_point_number_reads_back_as_the_rounded_value() {
+        for (units, decimals, value) in [
+            (0.0, 6, 0.0),
+            (-0.0, 6, 0.0),
+            (21.0, 6, 2.1e-5),
+            (-3.0, 6, -3e-6),
+            (239_850.0, 6, 0.23985),
+            (-6662.0, 2, -66.62),
+            (-6600.0, 2, -66.0),
+            (1_000_000.0, 6, 1.0),
+            (-123_456_789_012.0, 6, -123_456.789_012),
+        ] {
+            let mut ours = Vec::new();
+            Json(&mut ours).fixed(units, decimals);
+            let text = String::from_utf8(ours).unwrap();
+            let back: f64 = text.parse().unwrap();
+            assert_eq!(back, value, "{units}e-{decimals} written as {text}");
+            assert_eq!(back, units / 10f64.powi(decimals as i32), "{text}");
         }
     }
 }

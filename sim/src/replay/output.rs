@@ -1,13 +1,12 @@
 //! `uwbsim replay --out`: the replay's estimates and errors as MCAP, in the recording's topics, so a
 //! replay opens in Foxglove with the same layout.
 
-use std::borrow::Cow;
 use std::path::Path;
 
 use foxglove::messages as fg;
-use nalgebra::{Isometry3, Point3};
+use nalgebra::Point3;
 
-use crate::record::convert::{pose, timestamp};
+use crate::record::encode::{MethodEstimate, Stamp, errors_json, pose_in_frame};
 use crate::record::topics::{self, frames};
 use crate::record::{McapSink, RecordError, RecordingSummary, group_of};
 use crate::run::UpdateResult;
@@ -16,7 +15,8 @@ use crate::run::UpdateResult;
 #[derive(Debug)]
 pub struct ReplayRecorder {
     sink: McapSink,
-    methods: Vec<&'static str>,
+    /// The methods with their index, in name order (`/metrics/error`'s key order).
+    methods_by_name: Vec<(usize, &'static str)>,
     estimates: Vec<u16>,
     truth: u16,
     errors: u16,
@@ -53,9 +53,12 @@ impl ReplayRecorder {
                 ("tag_height_m", tag_height_m.to_string()),
             ],
         )?;
+        let mut methods_by_name: Vec<(usize, &'static str)> =
+            methods.iter().copied().enumerate().collect();
+        methods_by_name.sort_by_key(|(_, name)| *name);
         Ok(Self {
             sink,
-            methods,
+            methods_by_name,
             estimates,
             truth,
             errors,
@@ -69,49 +72,36 @@ impl ReplayRecorder {
         truth: Option<Point3<f64>>,
     ) -> Result<(), RecordError> {
         let t = u.t.max(0.0);
-        let in_robot = |p: &Point3<f64>| fg::PoseInFrame {
-            timestamp: Some(timestamp(t)),
-            frame_id: frames::BASE_LINK.into(),
-            pose: Some(pose(&Isometry3::translation(p.x, p.y, p.z))),
-        };
+        let stamp = &Stamp::of(t);
         for (e, &channel) in u.estimates.iter().zip(&self.estimates) {
             if let Some(p) = e {
-                self.sink.write_protobuf(channel, t, &in_robot(p))?;
+                self.sink.write_with(channel, t, |b| {
+                    pose_in_frame(b, stamp, frames::BASE_LINK, p)
+                })?;
             }
         }
         let Some(truth) = truth else {
             return Ok(());
         };
-        self.sink.write_protobuf(self.truth, t, &in_robot(&truth))?;
-        let message = topics::ErrorMessage {
-            t_s: u.t,
-            truth_m: topics::Xyz {
-                x: truth.x,
-                y: truth.y,
-                z: truth.z,
-            },
-            group: Cow::Borrowed(if u.classes.is_empty() {
-                "other"
-            } else {
-                group_of(&u.classes)
-            }),
-            methods: self
-                .methods
-                .iter()
-                .zip(&u.estimates)
-                .map(|(name, e)| {
-                    (
-                        Cow::Borrowed(*name),
-                        topics::MethodError {
-                            error_m: e.map(|p| (p.xy() - truth.xy()).norm()),
-                            x_m: e.map(|p| p.x),
-                            y_m: e.map(|p| p.y),
-                        },
-                    )
-                })
-                .collect(),
+        self.sink.write_with(self.truth, t, |b| {
+            pose_in_frame(b, stamp, frames::BASE_LINK, &truth)
+        })?;
+        let group = if u.classes.is_empty() {
+            "other"
+        } else {
+            group_of(&u.classes)
         };
-        self.sink.write_json(self.errors, t, &message)
+        let methods: Vec<MethodEstimate<'_>> = self
+            .methods_by_name
+            .iter()
+            .map(|&(i, name)| MethodEstimate {
+                name,
+                estimate: u.estimates.get(i).copied().flatten(),
+            })
+            .collect();
+        self.sink.write_with(self.errors, t, |b| {
+            errors_json(b, u.t, &truth, group, &methods)
+        })
     }
 
     /// Writes the summary and gives the file its final name.
