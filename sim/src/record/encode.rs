@@ -203,14 +203,9 @@ pub fn errors_json(
 /// The error components are recorded at 1 µm: far below what any part means physically (the
 /// timestamp tick alone is 4.7 mm), which halves the bytes of `/uwb/ranges`. Ranges keep full
 /// precision (replay reproduces a run from them).
-const COMPONENT_DECIMALS: u32 = 6;
+const COMPONENT_DECIMALS: usize = 6;
 /// The first-path power is recorded at 0.01 dB.
-const POWER_DECIMALS: u32 = 2;
-
-/// `x` in whole units of 10^−`decimals`.
-fn units(x: f64, decimals: u32) -> f64 {
-    (x * 10f64.powi(decimals as i32)).round()
-}
+const POWER_DECIMALS: usize = 2;
 
 /// One anchor's entry of `/uwb/ranges` ([`super::topics::AnchorRange`]).
 fn anchor_json(j: &mut Json<'_>, l: &LinkOutcome, materials: &MaterialTable) {
@@ -235,15 +230,12 @@ fn anchor_json(j: &mut Json<'_>, l: &LinkOutcome, materials: &MaterialTable) {
         j.raw(if i == 0 { "\"" } else { ",\"" });
         j.raw(name);
         j.raw("\":");
-        j.fixed(units(*v, COMPONENT_DECIMALS), COMPONENT_DECIMALS);
+        j.fixed(*v, COMPONENT_DECIMALS);
     }
     j.raw("}");
     if l.first_path_power_dbm.is_finite() {
         j.raw(",\"first_path_power_dbm\":");
-        j.fixed(
-            units(l.first_path_power_dbm, POWER_DECIMALS),
-            POWER_DECIMALS,
-        );
+        j.fixed(l.first_path_power_dbm, POWER_DECIMALS);
     }
     j.raw(",\"path_length_m\":");
     j.number(l.path_length_m);

@@ -122,20 +122,27 @@ impl Json<'_> {
         }
     }
 
-    /// The decimal `units`·10^−`decimals` (`units` a whole number) in its shortest digits: how a
-    /// value rounded to that resolution is written, at a fraction of a float formatter's cost. It
-    /// reads back as `units / 10^decimals`, the value rounded.
-    pub fn fixed(&mut self, units: f64, decimals: u32) {
-        if units == 0.0 {
+    /// `x` rounded to `decimals` places (at most 9), written in fixed point with its trailing zeros
+    /// left out: what a value recorded at that resolution needs, at a fraction of a float
+    /// formatter's cost. It reads back as `(x·10^decimals).round() / 10^decimals`.
+    pub fn fixed(&mut self, x: f64, decimals: usize) {
+        const SCALE: [f64; 10] = [1.0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9];
+        let scale = SCALE[decimals];
+        let y = x * scale;
+        if y == 0.0 {
             // Most error components of most links.
             return self.0.push(b'0');
         }
-        if !(units.abs() < 1e15) {
-            return self.number(units / 10f64.powi(decimals as i32));
+        if !(y.abs() < 1e15) {
+            return self.number(y.round() / scale);
         }
-        // Digits from the last, into a stack buffer: sign, ≤ 15 digits, the point.
-        let mut n = units.abs() as u64;
-        let negative = units < 0.0 && n != 0;
+        // Rounded half away from zero, as f64::round, without its software fallback (baseline
+        // x86-64 has no rounding instruction): below 2^53 the truncation and the rest are exact.
+        let truncated = y as i64;
+        let rest = y - truncated as f64;
+        let units = truncated + i64::from(rest >= 0.5) - i64::from(rest <= -0.5);
+        // Digits from the last, into a stack buffer: sign, ≤ 16 digits, the point.
+        let mut n = units.unsigned_abs();
         let mut text = [0u8; 24];
         let mut at = text.len();
         let mut fraction = false;
@@ -161,7 +168,7 @@ impl Json<'_> {
                 break;
             }
         }
-        if negative {
+        if units < 0 {
             at -= 1;
             text[at] = b'-';
         }
@@ -245,23 +252,41 @@ mod tests {
 
     #[test]
     fn a_fixed_point_number_reads_back_as_the_rounded_value() {
-        for (units, decimals, value) in [
-            (0.0, 6, 0.0),
-            (-0.0, 6, 0.0),
-            (21.0, 6, 2.1e-5),
-            (-3.0, 6, -3e-6),
-            (239_850.0, 6, 0.23985),
-            (-6662.0, 2, -66.62),
-            (-6600.0, 2, -66.0),
-            (1_000_000.0, 6, 1.0),
-            (-123_456_789_012.0, 6, -123_456.789_012),
-        ] {
+        use rand::{Rng, SeedableRng};
+        let mut cases = vec![
+            (0.0, 6),
+            (-0.0, 6),
+            (2.1e-5, 6),
+            (-3e-6, 6),
+            (-4e-7, 6),
+            (0.23985, 6),
+            (2.5e-6, 6),
+            (-2.5e-6, 6),
+            (-66.62, 2),
+            (-66.0, 2),
+            (1.0, 6),
+            (-123_456.789_012, 6),
+            (1e12, 6),
+            (f64::NAN, 6),
+        ];
+        // Seeded draws over twenty decades, both signs.
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        for _ in 0..20_000 {
+            let x = rng.random_range(-1.0..1.0) * 10f64.powi(rng.random_range(-8..12));
+            cases.push((x, rng.random_range(0..=9)));
+        }
+        for (x, decimals) in cases {
             let mut ours = Vec::new();
-            Json(&mut ours).fixed(units, decimals);
+            Json(&mut ours).fixed(x, decimals);
             let text = String::from_utf8(ours).unwrap();
-            let back: f64 = text.parse().unwrap();
-            assert_eq!(back, value, "{units}e-{decimals} written as {text}");
-            assert_eq!(back, units / 10f64.powi(decimals as i32), "{text}");
+            let scale = 10f64.powi(decimals as i32);
+            let expected = (x * scale).round() / scale;
+            if expected.is_finite() {
+                let back: f64 = text.parse().unwrap();
+                assert_eq!(back, expected, "{x} at {decimals} places written as {text}");
+            } else {
+                assert_eq!(text, "null", "{x}");
+            }
         }
     }
 }
