@@ -1,10 +1,12 @@
 //! The physics world: a rapier3d scene with the robot, the followed person, other pedestrians and the
 //! static obstacles, moved kinematically step by step, and queried with parry ray casts.
 //!
-//! World frame: metres, z up, floor at z = 0. Moving things are kinematic rigid bodies moved to their
-//! trajectory poses at every exchange slot, followed by a collision-pipeline step (nothing is dynamic,
-//! so no solver runs), so the broad-phase BVH always holds where everything is at the instant of an
-//! exchange.
+//! World frame: metres, z up, floor at z = 0. The static obstacles live in rapier's broad-phase BVH,
+//! built once. The few moving things (the robot's chassis, the people: a handful of convex colliders)
+//! are kept beside it and moved to their trajectory poses at every exchange slot; a ray query tests
+//! them directly. Nothing is dynamic, so no solver or collision pipeline has to run per step: a
+//! pipeline step only moved these colliders and refitted the BVH for them, at ten times the cost of
+//! the link it served.
 
 pub mod gltf_mesh;
 mod reflectors;
@@ -120,26 +122,42 @@ pub enum WorldError {
     },
 }
 
-/// Something that moves: its body and its trajectory.
+/// Something that moves: its trajectory and its pose now.
 #[derive(Debug, Clone)]
 struct Mover {
-    body: RigidBodyHandle,
     trajectory: Trajectory,
+    /// world_from_mover at the current time.
+    pose: Pose,
+}
+
+/// Index into [`World::movers`] of the robot; the person is next, then the pedestrians in order.
+const ROBOT: usize = 0;
+/// Index into [`World::movers`] of the followed person.
+const PERSON: usize = 1;
+/// Index into [`World::movers`] of the first pedestrian.
+const FIRST_PEDESTRIAN: usize = 2;
+
+/// A collider carried by a mover. It is not in the broad phase: its world pose is set at every step
+/// (as rapier would set an attached collider's, world_from_mover × mover_from_shape).
+#[derive(Clone)]
+struct MovingCollider {
+    mover: usize,
+    mover_from_shape: Pose,
+    collider: Collider,
 }
 
 /// The rapier scene and what uwbsim knows about its colliders.
 pub struct World {
+    /// Always empty: the query pipeline wants a body set; the static colliders have no bodies.
     bodies: RigidBodySet,
+    /// The static colliders (in the broad phase).
     colliders: ColliderSet,
     broad_phase: BroadPhaseBvh,
     narrow_phase: NarrowPhase,
-    islands: IslandManager,
-    pipeline: CollisionPipeline,
-    params: IntegrationParameters,
     objects: Vec<ObjectInfo>,
-    robot: Mover,
-    person: Mover,
-    pedestrians: Vec<Mover>,
+    /// Robot, person, pedestrians (see [`ROBOT`], [`PERSON`], [`FIRST_PEDESTRIAN`]).
+    movers: Vec<Mover>,
+    moving: Vec<MovingCollider>,
     reflectors: Vec<Reflector>,
     /// BVH over the bounded reflectors' AABBs (index = position in `reflectors`; the floor, index 0,
     /// is unbounded and not in it).
@@ -191,28 +209,12 @@ impl World {
         let mut world = Self {
             bodies: RigidBodySet::new(),
             colliders: ColliderSet::new(),
-            // Only the robot and the people move, a handful of leaves: no periodic tree optimisation.
+            // Only static colliders, inserted once: no tree optimisation.
             broad_phase: BroadPhaseBvh::with_optimization_strategy(BvhOptimizationStrategy::None),
             narrow_phase: NarrowPhase::new(),
-            islands: IslandManager::new(),
-            pipeline: CollisionPipeline::new(),
-            params: IntegrationParameters::default(),
             objects: Vec::new(),
-            robot: Mover {
-                body: RigidBodyHandle::invalid(),
-                trajectory: trajectory_of(
-                    &config.robot.path,
-                    FieldPath::key("robot").then("path"),
-                )?,
-            },
-            person: Mover {
-                body: RigidBodyHandle::invalid(),
-                trajectory: trajectory_of(
-                    &config.person.path,
-                    FieldPath::key("person").then("path"),
-                )?,
-            },
-            pedestrians: Vec::new(),
+            movers: Vec::new(),
+            moving: Vec::new(),
             reflectors: vec![Reflector::floor()],
             reflector_bvh: parry3d_f64::partitioning::Bvh::new(),
             materials: materials.clone(),
@@ -220,13 +222,17 @@ impl World {
             time: 0.0,
         };
         let human = materials.id("human").unwrap_or(MaterialId(0));
+        let robot_path = trajectory_of(&config.robot.path, FieldPath::key("robot").then("path"))?;
+        let person_path =
+            trajectory_of(&config.person.path, FieldPath::key("person").then("path"))?;
 
         // Robot chassis, below the anchors.
         let [l, w, h] = config.robot.chassis_m;
         let robot_material = materials
             .id(&config.robot.material)
             .unwrap_or(MaterialId(0));
-        world.robot.body = world.kinematic_body(&world.robot.trajectory.clone());
+        let robot = world.add_mover(robot_path);
+        debug_assert_eq!(robot, ROBOT);
         let chassis = ColliderBuilder::cuboid(l / 2.0, w / 2.0, h / 2.0).translation(Vector::new(
             0.0,
             0.0,
@@ -234,7 +240,7 @@ impl World {
         ));
         world.attach(
             chassis,
-            world.robot.body,
+            ROBOT,
             ObjectInfo {
                 kind: ObjectKind::Robot,
                 name: "robot".into(),
@@ -244,10 +250,11 @@ impl World {
         );
 
         // The followed person and the pedestrians.
-        world.person.body = world.kinematic_body(&world.person.trajectory.clone());
+        let person = world.add_mover(person_path);
+        debug_assert_eq!(person, PERSON);
         if everything && config.person.has_body {
             world.attach_human(
-                world.person.body,
+                PERSON,
                 &config.person.body,
                 ObjectKind::Person,
                 "person",
@@ -257,10 +264,10 @@ impl World {
         for (i, p) in config.pedestrians.iter().enumerate().filter(|_| everything) {
             let trajectory =
                 trajectory_of(&p.path, FieldPath::key("pedestrians").at(i).then("path"))?;
-            let body = world.kinematic_body(&trajectory);
+            let mover = world.add_mover(trajectory);
+            debug_assert_eq!(mover, FIRST_PEDESTRIAN + i);
             let name = p.name.clone().unwrap_or_else(|| format!("pedestrian {i}"));
-            world.attach_human(body, &p.body, ObjectKind::Pedestrian(i), &name, human);
-            world.pedestrians.push(Mover { body, trajectory });
+            world.attach_human(mover, &p.body, ObjectKind::Pedestrian(i), &name, human);
         }
 
         // Static obstacles.
@@ -282,26 +289,41 @@ impl World {
         let boxes: Vec<Aabb> = world.reflectors[1..].iter().map(Reflector::aabb).collect();
         world.reflector_bvh =
             parry3d_f64::partitioning::Bvh::from_leaves(Default::default(), &boxes);
+        // One collision-pipeline step puts the static colliders into the broad-phase BVH; they never
+        // move, so it is the only one.
+        CollisionPipeline::new().step(
+            IntegrationParameters::default().prediction_distance(),
+            &mut IslandManager::new(),
+            &mut world.broad_phase,
+            &mut world.narrow_phase,
+            &mut world.bodies,
+            &mut world.colliders,
+            &(),
+            &(),
+        );
         world.step(0.0);
         Ok(world)
     }
 
-    fn kinematic_body(&mut self, trajectory: &Trajectory) -> RigidBodyHandle {
+    /// A new mover at its pose at time 0; returns its index.
+    fn add_mover(&mut self, trajectory: Trajectory) -> usize {
         let p = trajectory.pose_at(0.0);
-        let body = RigidBodyBuilder::kinematic_position_based().pose(planar_pose(
-            p.position.x,
-            p.position.y,
-            0.0,
-            p.heading,
-        ));
-        self.bodies.insert(body)
+        let pose = planar_pose(p.position.x, p.position.y, 0.0, p.heading);
+        self.movers.push(Mover { trajectory, pose });
+        self.movers.len() - 1
     }
 
-    fn attach(&mut self, collider: ColliderBuilder, parent: RigidBodyHandle, info: ObjectInfo) {
+    fn attach(&mut self, collider: ColliderBuilder, mover: usize, info: ObjectInfo) {
         let id = self.objects.len() as u128;
         self.objects.push(info);
-        self.colliders
-            .insert_with_parent(collider.user_data(id), parent, &mut self.bodies);
+        let mut collider = collider.user_data(id).build();
+        let mover_from_shape = *collider.position();
+        collider.set_position(self.movers[mover].pose * mover_from_shape);
+        self.moving.push(MovingCollider {
+            mover,
+            mover_from_shape,
+            collider,
+        });
     }
 
     fn insert_static(&mut self, collider: ColliderBuilder, info: ObjectInfo) {
@@ -326,7 +348,7 @@ impl World {
 
     fn attach_human(
         &mut self,
-        body: RigidBodyHandle,
+        mover: usize,
         shape: &BodyConfig,
         kind: ObjectKind,
         name: &str,
@@ -342,7 +364,7 @@ impl World {
         ));
         self.attach(
             torso,
-            body,
+            mover,
             ObjectInfo {
                 kind,
                 name: format!("{name} torso"),
@@ -357,7 +379,7 @@ impl World {
         ));
         self.attach(
             head,
-            body,
+            mover,
             ObjectInfo {
                 kind,
                 name: format!("{name} head"),
@@ -480,30 +502,14 @@ impl World {
 
     fn step(&mut self, dt: f64) {
         let t = self.time + dt;
-        for mover in std::iter::once(&self.robot)
-            .chain(std::iter::once(&self.person))
-            .chain(&self.pedestrians)
-        {
+        for mover in &mut self.movers {
             let p = mover.trajectory.pose_at(t);
-            if let Some(body) = self.bodies.get_mut(mover.body) {
-                body.set_position(
-                    planar_pose(p.position.x, p.position.y, 0.0, p.heading),
-                    false,
-                );
-            }
+            mover.pose = planar_pose(p.position.x, p.position.y, 0.0, p.heading);
         }
-        // Nothing here is dynamic, so the solver has nothing to do: the collision pipeline alone moves
-        // the colliders with their bodies and refits the broad-phase BVH.
-        self.pipeline.step(
-            self.params.prediction_distance(),
-            &mut self.islands,
-            &mut self.broad_phase,
-            &mut self.narrow_phase,
-            &mut self.bodies,
-            &mut self.colliders,
-            &(),
-            &(),
-        );
+        for m in &mut self.moving {
+            m.collider
+                .set_position(self.movers[m.mover].pose * m.mover_from_shape);
+        }
     }
 
     /// Current simulated time, s.
@@ -511,25 +517,25 @@ impl World {
         self.time
     }
 
-    fn pose_of(&self, body: RigidBodyHandle) -> Isometry3<f64> {
-        self.bodies
-            .get(body)
-            .map_or_else(Isometry3::identity, |b| isometry(b.position()))
+    fn pose_of(&self, mover: usize) -> Isometry3<f64> {
+        self.movers
+            .get(mover)
+            .map_or_else(Isometry3::identity, |m| isometry(&m.pose))
     }
 
     /// world_from_robot.
     pub fn world_from_robot(&self) -> Isometry3<f64> {
-        self.pose_of(self.robot.body)
+        self.pose_of(ROBOT)
     }
 
     /// world_from_person (the person frame: x forward, z up, origin on the floor).
     pub fn world_from_person(&self) -> Isometry3<f64> {
-        self.pose_of(self.person.body)
+        self.pose_of(PERSON)
     }
 
     /// world_from_pedestrian of pedestrian `i`.
     pub fn world_from_pedestrian(&self, i: usize) -> Option<Isometry3<f64>> {
-        self.pedestrians.get(i).map(|m| self.pose_of(m.body))
+        (FIRST_PEDESTRIAN + i < self.movers.len()).then(|| self.pose_of(FIRST_PEDESTRIAN + i))
     }
 
     /// What each collider is; indexed by [`Crossing::object`].
@@ -587,11 +593,19 @@ impl World {
             return false;
         }
         let ray = Ray::new(vector(from.coords), vector(delta / length));
-        let opaque = |_: ColliderHandle, c: &Collider| {
+        let opaque = |c: &Collider| {
             let info = &self.objects[c.user_data as usize];
             !info.kind.is_human() && self.materials.get(info.material).opaque
         };
-        let filter = QueryFilter::default().predicate(&opaque);
+        let moving_hit = self.moving.iter().any(|m| {
+            let c = &m.collider;
+            opaque(c) && c.shape().cast_ray(c.position(), &ray, length, true).is_some()
+        });
+        if moving_hit {
+            return true;
+        }
+        let predicate = |_: ColliderHandle, c: &Collider| opaque(c);
+        let filter = QueryFilter::default().predicate(&predicate);
         let query = self.broad_phase.as_query_pipeline(
             self.narrow_phase.query_dispatcher(),
             &self.bodies,
@@ -619,7 +633,17 @@ impl World {
             &self.colliders,
             QueryFilter::default(),
         );
-        for (_, collider, hit) in query.intersect_ray(forward, length, true) {
+        let statics = query
+            .intersect_ray(forward, length, true)
+            .map(|(_, collider, hit)| (collider, hit));
+        // The moving colliders, tested as the query pipeline tests each collider it reaches.
+        let moving = self.moving.iter().filter_map(|m| {
+            let c = &m.collider;
+            c.shape()
+                .cast_ray_and_get_normal(c.position(), &forward, length, true)
+                .map(|hit| (c, hit))
+        });
+        for (collider, hit) in statics.chain(moving) {
             let object = collider.user_data as ObjectId;
             let shape = collider.shape();
             if shape.as_trimesh().is_some() {

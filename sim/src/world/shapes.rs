@@ -62,7 +62,9 @@ impl World {
         let mut out: Vec<ColliderView<'_>> = self
             .colliders
             .iter()
-            .filter_map(|(_, c)| {
+            .map(|(_, c)| c)
+            .chain(self.moving.iter().map(|m| &m.collider))
+            .filter_map(|c| {
                 let object = c.user_data as ObjectId;
                 let info = self.objects.get(object as usize)?;
                 if !keep(info) {
