@@ -1,14 +1,15 @@
 //! The physics world: a rapier3d scene with the robot, the followed person, other pedestrians and the
 //! static obstacles, moved kinematically step by step, and queried with parry ray casts.
 //!
-//! World frame: metres, z up, floor at z = 0. The static obstacles live in rapier's broad-phase BVH,
-//! built once. The few moving things (the robot's chassis, the people: a handful of convex colliders)
+//! World frame: metres, z up, floor at z = 0. The static obstacles are rapier colliders in a BVH of
+//! their own, built once. The few moving things (the robot's chassis, the people: a handful of convex colliders)
 //! are kept beside it and moved to their trajectory poses at every exchange slot; a ray query tests
 //! them directly. Nothing is dynamic, so no solver or collision pipeline has to run per step: a
 //! pipeline step only moved these colliders and refitted the BVH for them, at ten times the cost of
 //! the link it served.
 
 pub mod gltf_mesh;
+mod ray_slab;
 mod reflectors;
 mod shapes;
 pub mod trajectory;
@@ -21,6 +22,9 @@ use rapier3d_f64::prelude::*;
 pub use reflectors::Reflector;
 pub use shapes::{ColliderView, ShapeView};
 use trajectory::{PathError, Trajectory};
+
+use parry3d_f64::partitioning::Bvh;
+use ray_slab::RaySlab;
 
 use crate::channel::materials::{Material, MaterialId, MaterialTable};
 use crate::scenario::obstacle::ObstacleConfig;
@@ -130,6 +134,10 @@ struct Mover {
     pose: Pose,
 }
 
+/// Margin added to the static colliders' AABBs, m: the BVH only culls, the shape casts decide, so a
+/// box a hair too large costs nothing and one a hair too tight could lose a grazing hit.
+const STATIC_AABB_MARGIN_M: f64 = 1e-3;
+
 /// Index into [`World::movers`] of the robot; the person is next, then the pedestrians in order.
 const ROBOT: usize = 0;
 /// Index into [`World::movers`] of the followed person.
@@ -148,12 +156,12 @@ struct MovingCollider {
 
 /// The rapier scene and what uwbsim knows about its colliders.
 pub struct World {
-    /// Always empty: the query pipeline wants a body set; the static colliders have no bodies.
-    bodies: RigidBodySet,
-    /// The static colliders (in the broad phase).
+    /// The static colliders.
     colliders: ColliderSet,
-    broad_phase: BroadPhaseBvh,
-    narrow_phase: NarrowPhase,
+    /// BVH over the static colliders' AABBs (grown by [`STATIC_AABB_MARGIN_M`]); leaf `i` is
+    /// `statics[i]`.
+    static_bvh: Bvh,
+    statics: Vec<ColliderHandle>,
     objects: Vec<ObjectInfo>,
     /// Robot, person, pedestrians (see [`ROBOT`], [`PERSON`], [`FIRST_PEDESTRIAN`]).
     movers: Vec<Mover>,
@@ -207,11 +215,9 @@ impl World {
         let config = &scenario.config;
         let materials = &scenario.materials;
         let mut world = Self {
-            bodies: RigidBodySet::new(),
             colliders: ColliderSet::new(),
-            // Only static colliders, inserted once: no tree optimisation.
-            broad_phase: BroadPhaseBvh::with_optimization_strategy(BvhOptimizationStrategy::None),
-            narrow_phase: NarrowPhase::new(),
+            static_bvh: Bvh::new(),
+            statics: Vec::new(),
             objects: Vec::new(),
             movers: Vec::new(),
             moving: Vec::new(),
@@ -289,18 +295,14 @@ impl World {
         let boxes: Vec<Aabb> = world.reflectors[1..].iter().map(Reflector::aabb).collect();
         world.reflector_bvh =
             parry3d_f64::partitioning::Bvh::from_leaves(Default::default(), &boxes);
-        // One collision-pipeline step puts the static colliders into the broad-phase BVH; they never
-        // move, so it is the only one.
-        CollisionPipeline::new().step(
-            IntegrationParameters::default().prediction_distance(),
-            &mut IslandManager::new(),
-            &mut world.broad_phase,
-            &mut world.narrow_phase,
-            &mut world.bodies,
-            &mut world.colliders,
-            &(),
-            &(),
-        );
+        world.statics = world.colliders.iter().map(|(h, _)| h).collect();
+        let boxes: Vec<Aabb> = world
+            .statics
+            .iter()
+            .filter_map(|h| world.colliders.get(*h))
+            .map(|c| c.compute_aabb().loosened(STATIC_AABB_MARGIN_M))
+            .collect();
+        world.static_bvh = Bvh::from_leaves(Default::default(), &boxes);
         world.step(0.0);
         Ok(world)
     }
@@ -597,22 +599,24 @@ impl World {
             let info = &self.objects[c.user_data as usize];
             !info.kind.is_human() && self.materials.get(info.material).opaque
         };
-        let moving_hit = self.moving.iter().any(|m| {
-            let c = &m.collider;
-            opaque(c) && c.shape().cast_ray(c.position(), &ray, length, true).is_some()
-        });
-        if moving_hit {
+        // A hit counts when it is before the end, as rapier's query pipeline counts it.
+        let hits = |c: &Collider| {
+            if let Some(mesh) = c.shape().as_trimesh() {
+                mesh_blocks(mesh, c.position(), &ray, length)
+            } else {
+                c.shape()
+                    .cast_ray(c.position(), &ray, length, true)
+                    .is_some_and(|toi| toi < length)
+            }
+        };
+        if self.moving.iter().any(|m| opaque(&m.collider) && hits(&m.collider)) {
             return true;
         }
-        let predicate = |_: ColliderHandle, c: &Collider| opaque(c);
-        let filter = QueryFilter::default().predicate(&predicate);
-        let query = self.broad_phase.as_query_pipeline(
-            self.narrow_phase.query_dispatcher(),
-            &self.bodies,
-            &self.colliders,
-            filter,
-        );
-        query.cast_ray(&ray, length, true).is_some()
+        let slab = RaySlab::new(&ray, length);
+        self.static_bvh
+            .leaves(|node| slab.hits(&node.aabb()))
+            .filter_map(|leaf| self.colliders.get(*self.statics.get(leaf as usize)?))
+            .any(|c| opaque(c) && hits(c))
     }
 
     /// Every collider the segment `from → to` passes through, with entry and exit distances, sorted by
@@ -627,28 +631,22 @@ impl World {
         let dir = delta / length;
         let forward = Ray::new(vector(from.coords), vector(dir));
         let backward = Ray::new(vector(to.coords), vector(-dir));
-        let query = self.broad_phase.as_query_pipeline(
-            self.narrow_phase.query_dispatcher(),
-            &self.bodies,
-            &self.colliders,
-            QueryFilter::default(),
-        );
-        let statics = query
-            .intersect_ray(forward, length, true)
-            .map(|(_, collider, hit)| (collider, hit));
-        // The moving colliders, tested as the query pipeline tests each collider it reaches.
-        let moving = self.moving.iter().filter_map(|m| {
-            let c = &m.collider;
-            c.shape()
-                .cast_ray_and_get_normal(c.position(), &forward, length, true)
-                .map(|hit| (c, hit))
-        });
-        for (collider, hit) in statics.chain(moving) {
+        let slab = RaySlab::new(&forward, length);
+        let statics = self
+            .static_bvh
+            .leaves(|node| slab.hits(&node.aabb()))
+            .filter_map(|leaf| self.colliders.get(*self.statics.get(leaf as usize)?));
+        // Each collider is tested as rapier's query pipeline (`intersect_ray`) tests those it reaches.
+        for collider in statics.chain(self.moving.iter().map(|m| &m.collider)) {
             let object = collider.user_data as ObjectId;
             let shape = collider.shape();
-            if shape.as_trimesh().is_some() {
-                trimesh_crossings(collider, &forward, length, object, out);
-            } else {
+            if let Some(mesh) = shape.as_trimesh() {
+                // Its crossings come from every triangle hit, so the nearest hit alone (the query
+                // pipeline's first test) would only be found twice.
+                trimesh_crossings(mesh, collider.position(), &forward, length, object, out);
+            } else if let Some(hit) =
+                shape.cast_ray_and_get_normal(collider.position(), &forward, length, true)
+            {
                 // Convex shapes: one entry (toi from the start), one exit (toi from the end, backwards).
                 let exit = shape
                     .cast_ray(collider.position(), &backward, length, true)
@@ -671,36 +669,95 @@ impl World {
 /// A non-convex mesh may be entered and left several times: walk the surface hits along the ray and
 /// pair them (in, out). An odd count means an end lies inside; the last stretch then runs to the end.
 fn trimesh_crossings(
-    collider: &Collider,
+    mesh: &TriMesh,
+    pose: &Pose,
     ray: &Ray,
     length: f64,
     object: ObjectId,
     out: &mut Vec<Crossing>,
 ) {
     use parry3d_f64::query::RayCast;
-    let Some(mesh) = collider.shape().as_trimesh() else {
-        return;
-    };
     // One traversal of the mesh's own BVH collects every triangle the segment meets.
-    let local = ray.inverse_transform_by(collider.position());
-    let mut hits: Vec<f64> = mesh
-        .bvh()
-        .leaves(|node| node.aabb().intersects_local_ray(&local, length))
-        .filter_map(|leaf| mesh.triangle(leaf).cast_local_ray(&local, length, false))
-        .collect();
+    let local = ray.inverse_transform_by(pose);
+    let slab = RaySlab::new(&local, length);
+    let mut hits = Hits::default();
+    for leaf in mesh.bvh().leaves(|node| slab.hits(&node.aabb())) {
+        if let Some(toi) = mesh.triangle(leaf).cast_local_ray(&local, length, false) {
+            hits.push(toi);
+        }
+    }
+    let hits = hits.as_mut_slice();
     hits.sort_by(f64::total_cmp);
     // A hit on an edge shared by two triangles is one crossing of the surface, not two.
-    hits.dedup_by(|b, a| (*b - *a).abs() < 1e-9);
-    if hits.len() % 2 == 1 {
-        hits.push(length);
+    let mut kept = 0;
+    for i in 0..hits.len() {
+        if kept == 0 || !((hits[i] - hits[kept - 1]).abs() < 1e-9) {
+            hits[kept] = hits[i];
+            kept += 1;
+        }
     }
-    for pair in hits.chunks_exact(2) {
+    let hits = &hits[..kept];
+    let mut pairs = hits.chunks_exact(2);
+    for pair in &mut pairs {
         out.push(Crossing {
             object,
             entry_m: pair[0],
             exit_m: pair[1],
         });
     }
+    if let [entry] = pairs.remainder() {
+        out.push(Crossing {
+            object,
+            entry_m: *entry,
+            exit_m: length,
+        });
+    }
+}
+
+/// The surface hits of one segment on one mesh: a few, so kept on the stack unless there are many.
+#[derive(Default)]
+struct Hits {
+    inline: [f64; 16],
+    len: usize,
+    spilled: Vec<f64>,
+}
+
+impl Hits {
+    fn push(&mut self, toi: f64) {
+        if self.len < self.inline.len() {
+            self.inline[self.len] = toi;
+        } else {
+            if self.spilled.is_empty() {
+                self.spilled.extend_from_slice(&self.inline);
+            }
+            self.spilled.push(toi);
+        }
+        self.len += 1;
+    }
+
+    fn as_mut_slice(&mut self) -> &mut [f64] {
+        if self.len <= self.inline.len() {
+            &mut self.inline[..self.len]
+        } else {
+            &mut self.spilled
+        }
+    }
+}
+
+/// True if the segment `ray` (unit direction) up to `length` meets a triangle of `mesh` placed by
+/// `pose` before its end: what `cast_ray(..).is_some()` answers, without the best-first search for
+/// the nearest hit (any hit will do).
+fn mesh_blocks(mesh: &TriMesh, pose: &Pose, ray: &Ray, length: f64) -> bool {
+    use parry3d_f64::query::RayCast;
+    let local = ray.inverse_transform_by(pose);
+    let slab = RaySlab::new(&local, length);
+    mesh.bvh()
+        .leaves(|node| slab.hits(&node.aabb()))
+        .any(|leaf| {
+            mesh.triangle(leaf)
+                .cast_local_ray(&local, length, true)
+                .is_some_and(|toi| toi < length)
+        })
 }
 
 fn trajectory_of(

@@ -1,0 +1,100 @@
+//! The ray–box overlap test of BVH traversals, with the ray's reciprocal direction computed once.
+//!
+//! parry's `Aabb::intersects_local_ray` (the slab method: Kay and Kajiya, "Ray tracing complex scenes",
+//! SIGGRAPH 1986) divides by each direction component at every node it tests; a link's ray casts test
+//! hundreds of nodes. [`RaySlab`] does the same arithmetic, in the same order, with the reciprocals
+//! taken once per ray, so it accepts and rejects exactly the boxes parry does, for a few instructions.
+
+use parry3d_f64::bounding_volume::Aabb;
+use parry3d_f64::query::Ray;
+
+/// One ray, ready to be tested against many boxes.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct RaySlab {
+    origin: [f64; 3],
+    /// 1 / direction, per axis (unused where the direction component is zero).
+    inverse: [f64; 3],
+    /// Axes along which the ray does not advance.
+    flat: [bool; 3],
+    max_time_of_impact: f64,
+}
+
+impl RaySlab {
+    /// The ray `ray` up to `max_time_of_impact` (in units of its direction's length).
+    pub(crate) fn new(ray: &Ray, max_time_of_impact: f64) -> Self {
+        let (o, d) = (ray.origin, ray.dir);
+        let (o, d) = ([o.x, o.y, o.z], [d.x, d.y, d.z]);
+        Self {
+            origin: o,
+            inverse: d.map(|c| 1.0 / c),
+            flat: d.map(|c| c == 0.0),
+            max_time_of_impact,
+        }
+    }
+
+    /// True if the ray meets `aabb` within its length: parry's `intersects_local_ray` (a solid cast),
+    /// bit for bit.
+    pub(crate) fn hits(&self, aabb: &Aabb) -> bool {
+        let (mins, maxs) = (aabb.mins, aabb.maxs);
+        let (mins, maxs) = ([mins.x, mins.y, mins.z], [maxs.x, maxs.y, maxs.z]);
+        let mut tmin: f64 = 0.0;
+        let mut tmax = self.max_time_of_impact;
+        for i in 0..3 {
+            let o = self.origin[i];
+            if self.flat[i] {
+                if o < mins[i] || o > maxs[i] {
+                    return false;
+                }
+            } else {
+                let mut near = (mins[i] - o) * self.inverse[i];
+                let mut far = (maxs[i] - o) * self.inverse[i];
+                if near > far {
+                    std::mem::swap(&mut near, &mut far);
+                }
+                tmin = tmin.max(near);
+                tmax = tmax.min(far);
+                if tmin > tmax {
+                    return false;
+                }
+            }
+        }
+        true
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use parry3d_f64::math::Vector;
+    use parry3d_f64::query::RayCast;
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    #[test]
+    fn agrees_with_parry_on_random_rays_and_boxes() {
+        let mut rng = ChaCha8Rng::seed_from_u64(7);
+        let mut coordinate = |rng: &mut ChaCha8Rng| {
+            // Some exact zeros and shared values, so flat axes and touching faces are exercised.
+            match rng.random_range(0..6) {
+                0 => 0.0,
+                1 => 1.0,
+                _ => rng.random_range(-3.0..3.0),
+            }
+        };
+        let mut agreed = [0usize; 2];
+        for _ in 0..20_000 {
+            let v = |rng: &mut ChaCha8Rng, c: &mut dyn FnMut(&mut ChaCha8Rng) -> f64| {
+                Vector::new(c(rng), c(rng), c(rng))
+            };
+            let (a, b) = (v(&mut rng, &mut coordinate), v(&mut rng, &mut coordinate));
+            let aabb = Aabb::new(a.min(b), a.max(b));
+            let ray = Ray::new(v(&mut rng, &mut coordinate), v(&mut rng, &mut coordinate));
+            let max = rng.random_range(0.0..4.0);
+            let want = aabb.intersects_local_ray(&ray, max);
+            assert_eq!(RaySlab::new(&ray, max).hits(&aabb), want, "{ray:?} {aabb:?} {max}");
+            agreed[want as usize] += 1;
+        }
+        // Both outcomes were exercised.
+        assert!(agreed[0] > 1000 && agreed[1] > 1000, "{agreed:?}");
+    }
+}
