@@ -209,6 +209,39 @@ fn warehouse_racks_block_links() {
     }));
 }
 
+/// The faces a link remembers between exchanges are a cache: along a walk (small steps, where they
+/// are reused), across jumps (where they are not) and back, every answer is the exact set.
+#[test]
+fn reflectors_near_a_link_are_the_exact_set_whether_or_not_remembered() {
+    let s = Scenario::load(&repo().join("worlds/warehouse.toml")).unwrap();
+    let world = World::build(&s).unwrap();
+    let anchor = Point3::new(-3.3, 2.8, 0.6);
+    let (mut exact, mut cached) = (Vec::new(), Vec::new());
+    let mut tags: Vec<Point3<f64>> = (0..400)
+        .map(|i| Point3::new(-2.0 + 0.05 * i as f64, 2.6 + 0.01 * i as f64, 1.0))
+        .collect();
+    // jumps across the warehouse, then walking again
+    tags.extend(
+        [[12.0, 6.7], [0.0, 15.0], [-5.0, -2.0], [12.0, 6.7]].map(|[x, y]| Point3::new(x, y, 1.0)),
+    );
+    tags.extend((0..100).map(|i| Point3::new(12.8 - 0.1 * i as f64, 6.7, 1.1)));
+    let mut reused_a_lot = 0;
+    for (k, tag) in tags.iter().enumerate() {
+        // the anchor creeps too, and two links share the world
+        let a = anchor + nalgebra::Vector3::new(0.001 * k as f64, 0.0, 0.0);
+        for (link, excess) in [(0, 6.0), (3, 2.0)] {
+            world.reflectors_near(&a, tag, excess, &mut exact);
+            world.reflectors_near_link(link, &a, tag, excess, &mut cached);
+            assert_eq!(cached, exact, "exchange {k}, link {link}");
+            reused_a_lot += exact.len();
+        }
+    }
+    assert!(
+        reused_a_lot > 10_000,
+        "the walk should meet many faces: {reused_a_lot}"
+    );
+}
+
 #[test]
 fn a_scatter_places_count_boxes_inside_its_region_from_its_seed() {
     let world = |seed: u64| {

@@ -330,7 +330,7 @@ impl Channel {
                     .filter(|(_, bp)| detected(*bp))
                     .map(|(b, _)| arrival(b))
             };
-            self.reflected_paths(world, &a, &tag, rng, &mut consider);
+            self.reflected_paths(world, anchor, &a, &tag, rng, &mut consider);
         }
 
         let lost = |power_dbm: f64, crossed: Vec<(MaterialId, f64)>| LinkOutcome {
@@ -482,6 +482,7 @@ impl Channel {
     fn reflected_paths(
         &mut self,
         world: &World,
+        anchor: usize,
         a: &Point3<f64>,
         t: &Point3<f64>,
         rng: &mut impl Rng,
@@ -492,7 +493,7 @@ impl Channel {
         let mut leg = std::mem::take(&mut self.leg);
         let mut near = std::mem::take(&mut self.near);
         let mut geometric = std::mem::take(&mut self.geometric);
-        world.reflectors_near(a, t, self.params.max_reflection_excess_m, &mut near);
+        world.reflectors_near_link(anchor, a, t, self.params.max_reflection_excess_m, &mut near);
         geometric.clear();
         let longest = (t - a).norm() + self.params.max_reflection_excess_m;
         for &index in &near {

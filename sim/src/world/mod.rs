@@ -9,6 +9,7 @@
 //! the link it served.
 
 pub mod gltf_mesh;
+mod near_faces;
 mod ray_slab;
 mod reflectors;
 mod shapes;
@@ -170,6 +171,13 @@ pub struct World {
     /// BVH over the bounded reflectors' AABBs (index = position in `reflectors`; the floor, index 0,
     /// is unbounded and not in it).
     reflector_bvh: parry3d_f64::partitioning::Bvh,
+    /// The bounds of the bounded reflectors, as in `reflector_bvh` (index = position in `reflectors`
+    /// minus one).
+    reflector_boxes: Vec<Aabb>,
+    /// Per link (caller's index), the faces near its last exchanges. A cache only: every answer is the
+    /// one [`World::reflectors_near`] gives (see `near_faces`). Behind a mutex so that queries take
+    /// `&self`; one run's links are evaluated in order on one thread, so it is never contended.
+    near_faces: std::sync::Mutex<Vec<near_faces::NearFaces>>,
     materials: MaterialTable,
     floor: MaterialId,
     time: f64,
@@ -223,6 +231,8 @@ impl World {
             moving: Vec::new(),
             reflectors: vec![Reflector::floor()],
             reflector_bvh: parry3d_f64::partitioning::Bvh::new(),
+            reflector_boxes: Vec::new(),
+            near_faces: std::sync::Mutex::new(Vec::new()),
             materials: materials.clone(),
             floor: materials.id("concrete").unwrap_or(MaterialId(0)),
             time: 0.0,
@@ -295,6 +305,7 @@ impl World {
         let boxes: Vec<Aabb> = world.reflectors[1..].iter().map(Reflector::aabb).collect();
         world.reflector_bvh =
             parry3d_f64::partitioning::Bvh::from_leaves(Default::default(), &boxes);
+        world.reflector_boxes = boxes;
         world.statics = world.colliders.iter().map(|(h, _)| h).collect();
         let boxes: Vec<Aabb> = world
             .statics
@@ -577,12 +588,41 @@ impl World {
         out.push(0);
         let budget = (t - a).norm() + max_excess_m.max(0.0);
         let (av, tv) = (vector(a.coords), vector(t.coords));
-        let distance = |b: &Aabb, p: Vector| (p.clamp(b.mins, b.maxs) - p).length();
         let reachable = |node: &parry3d_f64::partitioning::BvhNode| {
-            let b = node.aabb();
-            distance(&b, av) + distance(&b, tv) <= budget
+            near_faces::reaches(&node.aabb(), av, tv, budget)
         };
         out.extend(self.reflector_bvh.leaves(reachable).map(|i| i + 1));
+    }
+
+    /// [`World::reflectors_near`] for the exchanges of one link, `link` (any small index the caller
+    /// keeps per link, e.g. the anchor's): the same faces in the same order, found faster when the
+    /// link's ends have moved little since its last exchange.
+    pub fn reflectors_near_link(
+        &self,
+        link: usize,
+        a: &Point3<f64>,
+        t: &Point3<f64>,
+        max_excess_m: f64,
+        out: &mut Vec<u32>,
+    ) {
+        out.clear();
+        out.push(0);
+        let budget = (t - a).norm() + max_excess_m.max(0.0);
+        let mut links = self
+            .near_faces
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
+        if links.len() <= link {
+            links.resize_with(link + 1, Default::default);
+        }
+        links[link].find(
+            &self.reflector_bvh,
+            &self.reflector_boxes,
+            a,
+            t,
+            budget,
+            |i| out.push(i + 1),
+        );
     }
 
     /// True if the segment `from → to` meets an opaque collider (not a person: bodies are crept
@@ -609,7 +649,11 @@ impl World {
                     .is_some_and(|toi| toi < length)
             }
         };
-        if self.moving.iter().any(|m| opaque(&m.collider) && hits(&m.collider)) {
+        if self
+            .moving
+            .iter()
+            .any(|m| opaque(&m.collider) && hits(&m.collider))
+        {
             return true;
         }
         let slab = RaySlab::new(&ray, length);

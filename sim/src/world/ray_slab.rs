@@ -91,7 +91,11 @@ mod tests {
             let ray = Ray::new(v(&mut rng, &mut coordinate), v(&mut rng, &mut coordinate));
             let max = rng.random_range(0.0..4.0);
             let want = aabb.intersects_local_ray(&ray, max);
-            assert_eq!(RaySlab::new(&ray, max).hits(&aabb), want, "{ray:?} {aabb:?} {max}");
+            assert_eq!(
+                RaySlab::new(&ray, max).hits(&aabb),
+                want,
+                "{ray:?} {aabb:?} {max}"
+            );
             agreed[want as usize] += 1;
         }
         // Both outcomes were exercised.

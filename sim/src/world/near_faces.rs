@@ -1,0 +1,92 @@
+//! The reflector faces near a link, remembered from one exchange of the link to the next.
+//!
+//! The candidate faces of a first-order reflection are those whose bounds reach into the ellipsoid
+//! |AP| + |PT| ≤ B around the link's ends ([`super::World::reflectors_near`]). The ends move a few
+//! centimetres between exchanges, so the faces are collected once for a wider ellipsoid, B + slack,
+//! and each exchange then tests only those. This changes no result: moving the ends by δa and δt
+//! changes |A − box| + |T − box| by at most δa + δt, so while B + δa + δt stays within the wider
+//! budget every face of the exact set is among those remembered, and the exact test on each
+//! remembered face keeps exactly the exact set (a face passes the BVH walk iff its own box passes,
+//! since the boxes of its ancestors contain it).
+
+use nalgebra::Point3;
+use parry3d_f64::bounding_volume::Aabb;
+use parry3d_f64::math::Vector;
+use parry3d_f64::partitioning::Bvh;
+
+/// How much wider the remembered ellipsoid is than the exact one, m (in |AP| + |PT|). A tag walking
+/// at 1–2 m/s moves 0.1–0.2 m between exchanges of one anchor, so the faces serve about five of them;
+/// the wider ellipsoid holds about a tenth more faces.
+const SLACK_M: f64 = 1.0;
+
+/// Movement of the ends between two exchanges (δa + δt, m) above which remembering is not worth it:
+/// the wider set would rarely serve a second exchange, so the exact set is collected instead.
+const MAX_USEFUL_MOVE_M: f64 = SLACK_M / 4.0;
+
+/// Room left for rounding in the validity test, m.
+const ROUNDING_M: f64 = 1e-6;
+
+/// True if a box can hold a point P with |AP| + |PT| ≤ `budget`: |A − box| + |T − box| bounds
+/// |AP| + |PT| from below for any P in the box.
+pub(super) fn reaches(b: &Aabb, a: Vector, t: Vector, budget: f64) -> bool {
+    let distance = |p: Vector| (p.clamp(b.mins, b.maxs) - p).length();
+    distance(a) + distance(t) <= budget
+}
+
+/// What one link remembers.
+#[derive(Debug, Clone, Default)]
+pub(super) struct NearFaces {
+    /// The ends of the link's last exchange.
+    last: Option<(Point3<f64>, Point3<f64>)>,
+    /// The ends and budget `faces` were collected for; `faces` is valid only if `budget_m > 0`.
+    a: Point3<f64>,
+    t: Point3<f64>,
+    budget_m: f64,
+    /// Indices into the reflector BVH's leaves.
+    faces: Vec<u32>,
+}
+
+impl NearFaces {
+    /// Calls `keep` with every leaf of `bvh` (indexing `boxes`) whose box reaches the ellipsoid of `a`,
+    /// `t` and `budget`, in the BVH's traversal order.
+    pub(super) fn find(
+        &mut self,
+        bvh: &Bvh,
+        boxes: &[Aabb],
+        a: &Point3<f64>,
+        t: &Point3<f64>,
+        budget: f64,
+        mut keep: impl FnMut(u32),
+    ) {
+        let (av, tv) = (super::vector(a.coords), super::vector(t.coords));
+        let step = self
+            .last
+            .map_or(f64::INFINITY, |(la, lt)| (a - la).norm() + (t - lt).norm());
+        self.last = Some((*a, *t));
+        let drift = (a - self.a).norm() + (t - self.t).norm();
+        let remembered = self.budget_m > 0.0 && budget + drift + ROUNDING_M <= self.budget_m;
+        if !remembered {
+            self.budget_m = 0.0;
+            self.faces.clear();
+            if !(step <= MAX_USEFUL_MOVE_M) {
+                // The ends jump (or this is the link's first exchange): the exact set, not kept.
+                for i in bvh.leaves(|node| reaches(&node.aabb(), av, tv, budget)) {
+                    keep(i);
+                }
+                return;
+            }
+            let wide = budget + SLACK_M;
+            self.faces
+                .extend(bvh.leaves(|node| reaches(&node.aabb(), av, tv, wide)));
+            (self.a, self.t, self.budget_m) = (*a, *t, wide);
+        }
+        for &i in &self.faces {
+            if boxes
+                .get(i as usize)
+                .is_some_and(|b| reaches(b, av, tv, budget))
+            {
+                keep(i);
+            }
+        }
+    }
+}
