@@ -657,10 +657,34 @@ impl World {
             return true;
         }
         let slab = RaySlab::new(&ray, length);
-        self.static_bvh
-            .leaves(|node| slab.hits(&node.aabb()))
-            .filter_map(|leaf| self.colliders.get(*self.statics.get(leaf as usize)?))
-            .any(|c| opaque(c) && hits(c))
+        let mut meshes = [None; 8];
+        let mut more_meshes = Vec::new();
+        let mut count = 0;
+        for leaf in self.static_bvh.leaves(|node| slab.hits(&node.aabb())) {
+            let Some(c) = self
+                .statics
+                .get(leaf as usize)
+                .and_then(|h| self.colliders.get(*h))
+            else {
+                continue;
+            };
+            if !opaque(c) {
+                continue;
+            }
+            // Convex colliders first: one cast each, where a mesh walks its triangles (racks hold
+            // their goods, so a leg through a rack usually meets a goods box anyway).
+            if c.shape().as_trimesh().is_none() {
+                if hits(c) {
+                    return true;
+                }
+            } else if let Some(slot) = meshes.get_mut(count) {
+                *slot = Some(c);
+                count += 1;
+            } else {
+                more_meshes.push(c);
+            }
+        }
+        meshes.iter().flatten().chain(&more_meshes).any(|c| hits(c))
     }
 
     /// Every collider the segment `from → to` passes through, with entry and exit distances, sorted by

@@ -34,6 +34,7 @@ impl RaySlab {
 
     /// True if the ray meets `aabb` within its length: parry's `intersects_local_ray` (a solid cast),
     /// bit for bit.
+    #[inline]
     pub(crate) fn hits(&self, aabb: &Aabb) -> bool {
         let (mins, maxs) = (aabb.mins, aabb.maxs);
         let (mins, maxs) = ([mins.x, mins.y, mins.z], [maxs.x, maxs.y, maxs.z]);
