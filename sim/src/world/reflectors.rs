@@ -176,10 +176,15 @@ impl Reflector {
             Face::Plane => true,
             Face::Polygon(vertices) => {
                 let n = self.normal.into_inner();
-                let count = vertices.len();
                 let mut sign = 0.0;
-                for i in 0..count {
-                    let (v0, v1) = (vertices[i], vertices[(i + 1) % count]);
+                // Each edge v0 → v1, the last closing the polygon (no `%` in the loop: an integer
+                // division per edge was a good part of the test's time).
+                let closing = vertices.last().zip(vertices.first());
+                let edges = vertices
+                    .windows(2)
+                    .map(|w| (w[0], w[1]))
+                    .chain(closing.map(|(l, f)| (*l, *f)));
+                for (v0, v1) in edges {
                     let side = (v1 - v0).cross(&(p - v0)).dot(&n);
                     if side.abs() < 1e-12 {
                         continue;
