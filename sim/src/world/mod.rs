@@ -1,12 +1,16 @@
 //! The physics world: a rapier3d scene with the robot, the followed person, other pedestrians and the
 //! static obstacles, moved kinematically step by step, and queried with parry ray casts.
 //!
-//! World frame: metres, z up, floor at z = 0. Moving things are kinematic rigid bodies moved to their
-//! trajectory poses at every exchange slot, followed by a collision-pipeline step (nothing is dynamic,
-//! so no solver runs), so the broad-phase BVH always holds where everything is at the instant of an
-//! exchange.
+//! World frame: metres, z up, floor at z = 0. The static obstacles are rapier colliders in a BVH of
+//! their own, built once. The few moving things (the robot's chassis, the people: a handful of convex colliders)
+//! are kept beside it and moved to their trajectory poses at every exchange slot; a ray query tests
+//! them directly. Nothing is dynamic, so no solver or collision pipeline has to run per step: a
+//! pipeline step only moved these colliders and refitted the BVH for them, at ten times the cost of
+//! the link it served.
 
 pub mod gltf_mesh;
+mod near_faces;
+mod ray_slab;
 mod reflectors;
 mod shapes;
 pub mod trajectory;
@@ -19,6 +23,9 @@ use rapier3d_f64::prelude::*;
 pub use reflectors::Reflector;
 pub use shapes::{ColliderView, ShapeView};
 use trajectory::{PathError, Trajectory};
+
+use parry3d_f64::partitioning::Bvh;
+use ray_slab::RaySlab;
 
 use crate::channel::materials::{Material, MaterialId, MaterialTable};
 use crate::scenario::obstacle::ObstacleConfig;
@@ -120,30 +127,57 @@ pub enum WorldError {
     },
 }
 
-/// Something that moves: its body and its trajectory.
+/// Something that moves: its trajectory and its pose now.
 #[derive(Debug, Clone)]
 struct Mover {
-    body: RigidBodyHandle,
     trajectory: Trajectory,
+    /// world_from_mover at the current time.
+    pose: Pose,
+}
+
+/// Margin added to the static colliders' AABBs, m: the BVH only culls, the shape casts decide, so a
+/// box a hair too large costs nothing and one a hair too tight could lose a grazing hit.
+const STATIC_AABB_MARGIN_M: f64 = 1e-3;
+
+/// Index into [`World::movers`] of the robot; the person is next, then the pedestrians in order.
+const ROBOT: usize = 0;
+/// Index into [`World::movers`] of the followed person.
+const PERSON: usize = 1;
+/// Index into [`World::movers`] of the first pedestrian.
+const FIRST_PEDESTRIAN: usize = 2;
+
+/// A collider carried by a mover. It is not in the broad phase: its world pose is set at every step
+/// (as rapier would set an attached collider's, world_from_mover × mover_from_shape).
+#[derive(Clone)]
+struct MovingCollider {
+    mover: usize,
+    mover_from_shape: Pose,
+    collider: Collider,
 }
 
 /// The rapier scene and what uwbsim knows about its colliders.
 pub struct World {
-    bodies: RigidBodySet,
+    /// The static colliders.
     colliders: ColliderSet,
-    broad_phase: BroadPhaseBvh,
-    narrow_phase: NarrowPhase,
-    islands: IslandManager,
-    pipeline: CollisionPipeline,
-    params: IntegrationParameters,
+    /// BVH over the static colliders' AABBs (grown by [`STATIC_AABB_MARGIN_M`]); leaf `i` is
+    /// `statics[i]`.
+    static_bvh: Bvh,
+    statics: Vec<ColliderHandle>,
     objects: Vec<ObjectInfo>,
-    robot: Mover,
-    person: Mover,
-    pedestrians: Vec<Mover>,
+    /// Robot, person, pedestrians (see [`ROBOT`], [`PERSON`], [`FIRST_PEDESTRIAN`]).
+    movers: Vec<Mover>,
+    moving: Vec<MovingCollider>,
     reflectors: Vec<Reflector>,
     /// BVH over the bounded reflectors' AABBs (index = position in `reflectors`; the floor, index 0,
     /// is unbounded and not in it).
     reflector_bvh: parry3d_f64::partitioning::Bvh,
+    /// The bounds of the bounded reflectors, as in `reflector_bvh` (index = position in `reflectors`
+    /// minus one).
+    reflector_boxes: Vec<Aabb>,
+    /// Per link (caller's index), the faces near its last exchanges. A cache only: every answer is the
+    /// one [`World::reflectors_near`] gives (see `near_faces`). Behind a mutex so that queries take
+    /// `&self`; one run's links are evaluated in order on one thread, so it is never contended.
+    near_faces: std::sync::Mutex<Vec<near_faces::NearFaces>>,
     materials: MaterialTable,
     floor: MaterialId,
     time: f64,
@@ -189,44 +223,32 @@ impl World {
         let config = &scenario.config;
         let materials = &scenario.materials;
         let mut world = Self {
-            bodies: RigidBodySet::new(),
             colliders: ColliderSet::new(),
-            // Only the robot and the people move, a handful of leaves: no periodic tree optimisation.
-            broad_phase: BroadPhaseBvh::with_optimization_strategy(BvhOptimizationStrategy::None),
-            narrow_phase: NarrowPhase::new(),
-            islands: IslandManager::new(),
-            pipeline: CollisionPipeline::new(),
-            params: IntegrationParameters::default(),
+            static_bvh: Bvh::new(),
+            statics: Vec::new(),
             objects: Vec::new(),
-            robot: Mover {
-                body: RigidBodyHandle::invalid(),
-                trajectory: trajectory_of(
-                    &config.robot.path,
-                    FieldPath::key("robot").then("path"),
-                )?,
-            },
-            person: Mover {
-                body: RigidBodyHandle::invalid(),
-                trajectory: trajectory_of(
-                    &config.person.path,
-                    FieldPath::key("person").then("path"),
-                )?,
-            },
-            pedestrians: Vec::new(),
+            movers: Vec::new(),
+            moving: Vec::new(),
             reflectors: vec![Reflector::floor()],
             reflector_bvh: parry3d_f64::partitioning::Bvh::new(),
+            reflector_boxes: Vec::new(),
+            near_faces: std::sync::Mutex::new(Vec::new()),
             materials: materials.clone(),
             floor: materials.id("concrete").unwrap_or(MaterialId(0)),
             time: 0.0,
         };
         let human = materials.id("human").unwrap_or(MaterialId(0));
+        let robot_path = trajectory_of(&config.robot.path, FieldPath::key("robot").then("path"))?;
+        let person_path =
+            trajectory_of(&config.person.path, FieldPath::key("person").then("path"))?;
 
         // Robot chassis, below the anchors.
         let [l, w, h] = config.robot.chassis_m;
         let robot_material = materials
             .id(&config.robot.material)
             .unwrap_or(MaterialId(0));
-        world.robot.body = world.kinematic_body(&world.robot.trajectory.clone());
+        let robot = world.add_mover(robot_path);
+        debug_assert_eq!(robot, ROBOT);
         let chassis = ColliderBuilder::cuboid(l / 2.0, w / 2.0, h / 2.0).translation(Vector::new(
             0.0,
             0.0,
@@ -234,7 +256,7 @@ impl World {
         ));
         world.attach(
             chassis,
-            world.robot.body,
+            ROBOT,
             ObjectInfo {
                 kind: ObjectKind::Robot,
                 name: "robot".into(),
@@ -244,10 +266,11 @@ impl World {
         );
 
         // The followed person and the pedestrians.
-        world.person.body = world.kinematic_body(&world.person.trajectory.clone());
+        let person = world.add_mover(person_path);
+        debug_assert_eq!(person, PERSON);
         if everything && config.person.has_body {
             world.attach_human(
-                world.person.body,
+                PERSON,
                 &config.person.body,
                 ObjectKind::Person,
                 "person",
@@ -257,10 +280,10 @@ impl World {
         for (i, p) in config.pedestrians.iter().enumerate().filter(|_| everything) {
             let trajectory =
                 trajectory_of(&p.path, FieldPath::key("pedestrians").at(i).then("path"))?;
-            let body = world.kinematic_body(&trajectory);
+            let mover = world.add_mover(trajectory);
+            debug_assert_eq!(mover, FIRST_PEDESTRIAN + i);
             let name = p.name.clone().unwrap_or_else(|| format!("pedestrian {i}"));
-            world.attach_human(body, &p.body, ObjectKind::Pedestrian(i), &name, human);
-            world.pedestrians.push(Mover { body, trajectory });
+            world.attach_human(mover, &p.body, ObjectKind::Pedestrian(i), &name, human);
         }
 
         // Static obstacles.
@@ -282,26 +305,38 @@ impl World {
         let boxes: Vec<Aabb> = world.reflectors[1..].iter().map(Reflector::aabb).collect();
         world.reflector_bvh =
             parry3d_f64::partitioning::Bvh::from_leaves(Default::default(), &boxes);
+        world.reflector_boxes = boxes;
+        world.statics = world.colliders.iter().map(|(h, _)| h).collect();
+        let boxes: Vec<Aabb> = world
+            .statics
+            .iter()
+            .filter_map(|h| world.colliders.get(*h))
+            .map(|c| c.compute_aabb().loosened(STATIC_AABB_MARGIN_M))
+            .collect();
+        world.static_bvh = Bvh::from_leaves(Default::default(), &boxes);
         world.step(0.0);
         Ok(world)
     }
 
-    fn kinematic_body(&mut self, trajectory: &Trajectory) -> RigidBodyHandle {
+    /// A new mover at its pose at time 0; returns its index.
+    fn add_mover(&mut self, trajectory: Trajectory) -> usize {
         let p = trajectory.pose_at(0.0);
-        let body = RigidBodyBuilder::kinematic_position_based().pose(planar_pose(
-            p.position.x,
-            p.position.y,
-            0.0,
-            p.heading,
-        ));
-        self.bodies.insert(body)
+        let pose = planar_pose(p.position.x, p.position.y, 0.0, p.heading);
+        self.movers.push(Mover { trajectory, pose });
+        self.movers.len() - 1
     }
 
-    fn attach(&mut self, collider: ColliderBuilder, parent: RigidBodyHandle, info: ObjectInfo) {
+    fn attach(&mut self, collider: ColliderBuilder, mover: usize, info: ObjectInfo) {
         let id = self.objects.len() as u128;
         self.objects.push(info);
-        self.colliders
-            .insert_with_parent(collider.user_data(id), parent, &mut self.bodies);
+        let mut collider = collider.user_data(id).build();
+        let mover_from_shape = *collider.position();
+        collider.set_position(self.movers[mover].pose * mover_from_shape);
+        self.moving.push(MovingCollider {
+            mover,
+            mover_from_shape,
+            collider,
+        });
     }
 
     fn insert_static(&mut self, collider: ColliderBuilder, info: ObjectInfo) {
@@ -326,7 +361,7 @@ impl World {
 
     fn attach_human(
         &mut self,
-        body: RigidBodyHandle,
+        mover: usize,
         shape: &BodyConfig,
         kind: ObjectKind,
         name: &str,
@@ -342,7 +377,7 @@ impl World {
         ));
         self.attach(
             torso,
-            body,
+            mover,
             ObjectInfo {
                 kind,
                 name: format!("{name} torso"),
@@ -357,7 +392,7 @@ impl World {
         ));
         self.attach(
             head,
-            body,
+            mover,
             ObjectInfo {
                 kind,
                 name: format!("{name} head"),
@@ -480,30 +515,14 @@ impl World {
 
     fn step(&mut self, dt: f64) {
         let t = self.time + dt;
-        for mover in std::iter::once(&self.robot)
-            .chain(std::iter::once(&self.person))
-            .chain(&self.pedestrians)
-        {
+        for mover in &mut self.movers {
             let p = mover.trajectory.pose_at(t);
-            if let Some(body) = self.bodies.get_mut(mover.body) {
-                body.set_position(
-                    planar_pose(p.position.x, p.position.y, 0.0, p.heading),
-                    false,
-                );
-            }
+            mover.pose = planar_pose(p.position.x, p.position.y, 0.0, p.heading);
         }
-        // Nothing here is dynamic, so the solver has nothing to do: the collision pipeline alone moves
-        // the colliders with their bodies and refits the broad-phase BVH.
-        self.pipeline.step(
-            self.params.prediction_distance(),
-            &mut self.islands,
-            &mut self.broad_phase,
-            &mut self.narrow_phase,
-            &mut self.bodies,
-            &mut self.colliders,
-            &(),
-            &(),
-        );
+        for m in &mut self.moving {
+            m.collider
+                .set_position(self.movers[m.mover].pose * m.mover_from_shape);
+        }
     }
 
     /// Current simulated time, s.
@@ -511,25 +530,25 @@ impl World {
         self.time
     }
 
-    fn pose_of(&self, body: RigidBodyHandle) -> Isometry3<f64> {
-        self.bodies
-            .get(body)
-            .map_or_else(Isometry3::identity, |b| isometry(b.position()))
+    fn pose_of(&self, mover: usize) -> Isometry3<f64> {
+        self.movers
+            .get(mover)
+            .map_or_else(Isometry3::identity, |m| isometry(&m.pose))
     }
 
     /// world_from_robot.
     pub fn world_from_robot(&self) -> Isometry3<f64> {
-        self.pose_of(self.robot.body)
+        self.pose_of(ROBOT)
     }
 
     /// world_from_person (the person frame: x forward, z up, origin on the floor).
     pub fn world_from_person(&self) -> Isometry3<f64> {
-        self.pose_of(self.person.body)
+        self.pose_of(PERSON)
     }
 
     /// world_from_pedestrian of pedestrian `i`.
     pub fn world_from_pedestrian(&self, i: usize) -> Option<Isometry3<f64>> {
-        self.pedestrians.get(i).map(|m| self.pose_of(m.body))
+        (FIRST_PEDESTRIAN + i < self.movers.len()).then(|| self.pose_of(FIRST_PEDESTRIAN + i))
     }
 
     /// What each collider is; indexed by [`Crossing::object`].
@@ -569,12 +588,41 @@ impl World {
         out.push(0);
         let budget = (t - a).norm() + max_excess_m.max(0.0);
         let (av, tv) = (vector(a.coords), vector(t.coords));
-        let distance = |b: &Aabb, p: Vector| (p.clamp(b.mins, b.maxs) - p).length();
         let reachable = |node: &parry3d_f64::partitioning::BvhNode| {
-            let b = node.aabb();
-            distance(&b, av) + distance(&b, tv) <= budget
+            near_faces::reaches(&node.aabb(), av, tv, budget)
         };
         out.extend(self.reflector_bvh.leaves(reachable).map(|i| i + 1));
+    }
+
+    /// [`World::reflectors_near`] for the exchanges of one link, `link` (any small index the caller
+    /// keeps per link, e.g. the anchor's): the same faces in the same order, found faster when the
+    /// link's ends have moved little since its last exchange.
+    pub fn reflectors_near_link(
+        &self,
+        link: usize,
+        a: &Point3<f64>,
+        t: &Point3<f64>,
+        max_excess_m: f64,
+        out: &mut Vec<u32>,
+    ) {
+        out.clear();
+        out.push(0);
+        let budget = (t - a).norm() + max_excess_m.max(0.0);
+        let mut links = self
+            .near_faces
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
+        if links.len() <= link {
+            links.resize_with(link + 1, Default::default);
+        }
+        links[link].find(
+            &self.reflector_bvh,
+            &self.reflector_boxes,
+            a,
+            t,
+            budget,
+            |i| out.push(i + 1),
+        );
     }
 
     /// True if the segment `from → to` meets an opaque collider (not a person: bodies are crept
@@ -587,18 +635,56 @@ impl World {
             return false;
         }
         let ray = Ray::new(vector(from.coords), vector(delta / length));
-        let opaque = |_: ColliderHandle, c: &Collider| {
+        let opaque = |c: &Collider| {
             let info = &self.objects[c.user_data as usize];
             !info.kind.is_human() && self.materials.get(info.material).opaque
         };
-        let filter = QueryFilter::default().predicate(&opaque);
-        let query = self.broad_phase.as_query_pipeline(
-            self.narrow_phase.query_dispatcher(),
-            &self.bodies,
-            &self.colliders,
-            filter,
-        );
-        query.cast_ray(&ray, length, true).is_some()
+        // A hit counts when it is before the end, as rapier's query pipeline counts it.
+        let hits = |c: &Collider| {
+            if let Some(mesh) = c.shape().as_trimesh() {
+                mesh_blocks(mesh, c.position(), &ray, length)
+            } else {
+                c.shape()
+                    .cast_ray(c.position(), &ray, length, true)
+                    .is_some_and(|toi| toi < length)
+            }
+        };
+        if self
+            .moving
+            .iter()
+            .any(|m| opaque(&m.collider) && hits(&m.collider))
+        {
+            return true;
+        }
+        let slab = RaySlab::new(&ray, length);
+        let mut meshes = [None; 8];
+        let mut more_meshes = Vec::new();
+        let mut count = 0;
+        for leaf in self.static_bvh.leaves(|node| slab.hits(&node.aabb())) {
+            let Some(c) = self
+                .statics
+                .get(leaf as usize)
+                .and_then(|h| self.colliders.get(*h))
+            else {
+                continue;
+            };
+            if !opaque(c) {
+                continue;
+            }
+            // Convex colliders first: one cast each, where a mesh walks its triangles (racks hold
+            // their goods, so a leg through a rack usually meets a goods box anyway).
+            if c.shape().as_trimesh().is_none() {
+                if hits(c) {
+                    return true;
+                }
+            } else if let Some(slot) = meshes.get_mut(count) {
+                *slot = Some(c);
+                count += 1;
+            } else {
+                more_meshes.push(c);
+            }
+        }
+        meshes.iter().flatten().chain(&more_meshes).any(|c| hits(c))
     }
 
     /// Every collider the segment `from → to` passes through, with entry and exit distances, sorted by
@@ -613,18 +699,22 @@ impl World {
         let dir = delta / length;
         let forward = Ray::new(vector(from.coords), vector(dir));
         let backward = Ray::new(vector(to.coords), vector(-dir));
-        let query = self.broad_phase.as_query_pipeline(
-            self.narrow_phase.query_dispatcher(),
-            &self.bodies,
-            &self.colliders,
-            QueryFilter::default(),
-        );
-        for (_, collider, hit) in query.intersect_ray(forward, length, true) {
+        let slab = RaySlab::new(&forward, length);
+        let statics = self
+            .static_bvh
+            .leaves(|node| slab.hits(&node.aabb()))
+            .filter_map(|leaf| self.colliders.get(*self.statics.get(leaf as usize)?));
+        // Each collider is tested as rapier's query pipeline (`intersect_ray`) tests those it reaches.
+        for collider in statics.chain(self.moving.iter().map(|m| &m.collider)) {
             let object = collider.user_data as ObjectId;
             let shape = collider.shape();
-            if shape.as_trimesh().is_some() {
-                trimesh_crossings(collider, &forward, length, object, out);
-            } else {
+            if let Some(mesh) = shape.as_trimesh() {
+                // Its crossings come from every triangle hit, so the nearest hit alone (the query
+                // pipeline's first test) would only be found twice.
+                trimesh_crossings(mesh, collider.position(), &forward, length, object, out);
+            } else if let Some(hit) =
+                shape.cast_ray_and_get_normal(collider.position(), &forward, length, true)
+            {
                 // Convex shapes: one entry (toi from the start), one exit (toi from the end, backwards).
                 let exit = shape
                     .cast_ray(collider.position(), &backward, length, true)
@@ -647,36 +737,95 @@ impl World {
 /// A non-convex mesh may be entered and left several times: walk the surface hits along the ray and
 /// pair them (in, out). An odd count means an end lies inside; the last stretch then runs to the end.
 fn trimesh_crossings(
-    collider: &Collider,
+    mesh: &TriMesh,
+    pose: &Pose,
     ray: &Ray,
     length: f64,
     object: ObjectId,
     out: &mut Vec<Crossing>,
 ) {
     use parry3d_f64::query::RayCast;
-    let Some(mesh) = collider.shape().as_trimesh() else {
-        return;
-    };
     // One traversal of the mesh's own BVH collects every triangle the segment meets.
-    let local = ray.inverse_transform_by(collider.position());
-    let mut hits: Vec<f64> = mesh
-        .bvh()
-        .leaves(|node| node.aabb().intersects_local_ray(&local, length))
-        .filter_map(|leaf| mesh.triangle(leaf).cast_local_ray(&local, length, false))
-        .collect();
+    let local = ray.inverse_transform_by(pose);
+    let slab = RaySlab::new(&local, length);
+    let mut hits = Hits::default();
+    for leaf in mesh.bvh().leaves(|node| slab.hits(&node.aabb())) {
+        if let Some(toi) = mesh.triangle(leaf).cast_local_ray(&local, length, false) {
+            hits.push(toi);
+        }
+    }
+    let hits = hits.as_mut_slice();
     hits.sort_by(f64::total_cmp);
     // A hit on an edge shared by two triangles is one crossing of the surface, not two.
-    hits.dedup_by(|b, a| (*b - *a).abs() < 1e-9);
-    if hits.len() % 2 == 1 {
-        hits.push(length);
+    let mut kept = 0;
+    for i in 0..hits.len() {
+        if kept == 0 || !((hits[i] - hits[kept - 1]).abs() < 1e-9) {
+            hits[kept] = hits[i];
+            kept += 1;
+        }
     }
-    for pair in hits.chunks_exact(2) {
+    let hits = &hits[..kept];
+    let mut pairs = hits.chunks_exact(2);
+    for pair in &mut pairs {
         out.push(Crossing {
             object,
             entry_m: pair[0],
             exit_m: pair[1],
         });
     }
+    if let [entry] = pairs.remainder() {
+        out.push(Crossing {
+            object,
+            entry_m: *entry,
+            exit_m: length,
+        });
+    }
+}
+
+/// The surface hits of one segment on one mesh: a few, so kept on the stack unless there are many.
+#[derive(Default)]
+struct Hits {
+    inline: [f64; 16],
+    len: usize,
+    spilled: Vec<f64>,
+}
+
+impl Hits {
+    fn push(&mut self, toi: f64) {
+        if self.len < self.inline.len() {
+            self.inline[self.len] = toi;
+        } else {
+            if self.spilled.is_empty() {
+                self.spilled.extend_from_slice(&self.inline);
+            }
+            self.spilled.push(toi);
+        }
+        self.len += 1;
+    }
+
+    fn as_mut_slice(&mut self) -> &mut [f64] {
+        if self.len <= self.inline.len() {
+            &mut self.inline[..self.len]
+        } else {
+            &mut self.spilled
+        }
+    }
+}
+
+/// True if the segment `ray` (unit direction) up to `length` meets a triangle of `mesh` placed by
+/// `pose` before its end: what `cast_ray(..).is_some()` answers, without the best-first search for
+/// the nearest hit (any hit will do).
+fn mesh_blocks(mesh: &TriMesh, pose: &Pose, ray: &Ray, length: f64) -> bool {
+    use parry3d_f64::query::RayCast;
+    let local = ray.inverse_transform_by(pose);
+    let slab = RaySlab::new(&local, length);
+    mesh.bvh()
+        .leaves(|node| slab.hits(&node.aabb()))
+        .any(|leaf| {
+            mesh.triangle(leaf)
+                .cast_local_ray(&local, length, true)
+                .is_some_and(|toi| toi < length)
+        })
 }
 
 fn trajectory_of(
