@@ -86,7 +86,6 @@ pub struct RecordingSummary {
 #[derive(Debug, Clone)]
 struct Channels {
     tf: u16,
-    scene_static: u16,
     scene_dynamic: u16,
     scene_links: u16,
     truth: u16,
@@ -178,43 +177,21 @@ impl Recorder {
         )?;
 
         let anchors = sim.layout().len();
+        let pedestrians = sim.scenario().config.pedestrians.len();
         let mut methods_by_name: Vec<(usize, &'static str)> =
             ESTIMATORS.iter().copied().enumerate().collect();
         methods_by_name.sort_by_key(|(_, name)| *name);
-        let mut recorder = Self {
-            sink,
-            channels: Channels {
-                tf,
-                scene_static,
-                scene_dynamic,
-                scene_links,
-                truth,
-                ranges,
-                errors,
-                estimates,
-            },
-            encoder: UpdateEncoder::new(sim.robot_from_anchors(), 0, &[]),
-            materials: sim.scenario().materials.clone(),
-            links: vec![None; anchors],
-            update_links: Vec::with_capacity(anchors),
-            pedestrians: sim.scenario().config.pedestrians.len(),
-            pedestrian_poses: Vec::new(),
-            methods_by_name,
-            last_t: 0.0,
-            error: None,
-        };
+
         let world = sim.world();
         let statics = world.colliders_where(|o| matches!(o.kind, ObjectKind::Obstacle(_)));
-        let update = fg::SceneUpdate {
+        let static_scene = fg::SceneUpdate {
             deletions: Vec::new(),
             entities: scene::entities(world, &statics, 0.0, |_| scene::EntityFrame {
                 frame: frames::WORLD.into(),
                 frame_from_world: Isometry3::identity(),
             }),
         };
-        recorder
-            .sink
-            .write_protobuf(recorder.channels.scene_static, 0.0, &update)?;
+        sink.write_protobuf(scene_static, 0.0, &static_scene)?;
         let moving = world.colliders_where(|o| !matches!(o.kind, ObjectKind::Obstacle(_)));
         let frame_of = |kind: ObjectKind| {
             let (frame, world_from_frame) = match kind {
@@ -236,9 +213,28 @@ impl Recorder {
         };
         // Frame-locked to frames `/tf` moves: only their stamps change from update to update.
         let dynamic = scene::entities(world, &moving, 0.0, frame_of);
-        recorder.encoder =
-            UpdateEncoder::new(sim.robot_from_anchors(), recorder.pedestrians, &dynamic);
-        Ok(recorder)
+
+        Ok(Self {
+            sink,
+            channels: Channels {
+                tf,
+                scene_dynamic,
+                scene_links,
+                truth,
+                ranges,
+                errors,
+                estimates,
+            },
+            encoder: UpdateEncoder::new(sim.robot_from_anchors(), pedestrians, &dynamic),
+            materials: sim.scenario().materials.clone(),
+            links: vec![None; anchors],
+            update_links: Vec::with_capacity(anchors),
+            pedestrians,
+            pedestrian_poses: Vec::new(),
+            methods_by_name,
+            last_t: 0.0,
+            error: None,
+        })
     }
 
     fn write_update(&mut self, u: &UpdateResult, world: &World) -> Result<(), RecordError> {
