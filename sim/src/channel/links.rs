@@ -8,7 +8,7 @@ use serde::Serialize;
 use super::materials::MaterialId;
 use super::twr::{self, DeviceClock, SPEED_OF_LIGHT, TwrScheme, TwrTiming};
 use crate::scenario::channel::ChannelParams;
-use crate::world::{Crossing, ObjectKind, World};
+use crate::world::{Blocker, Crossing, ObjectKind, World};
 
 /// The closed set of link conditions.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, PartialOrd, Ord)]
@@ -233,6 +233,9 @@ pub struct Channel {
     leg: Vec<Crossing>,
     near: Vec<u32>,
     geometric: Vec<(f64, u32, Point3<f64>)>,
+    /// Per anchor, per reflector: what blocked the legs (anchor side, tag side) of its reflection at
+    /// the last exchange (a cache: see [`World::blocked_remembering`]).
+    blockers: Vec<std::collections::HashMap<u32, [Blocker; 2]>>,
 }
 
 impl Channel {
@@ -256,6 +259,7 @@ impl Channel {
             leg: Vec::new(),
             near: Vec::new(),
             geometric: Vec::new(),
+            blockers: Vec::new(),
         }
     }
 
@@ -507,6 +511,10 @@ impl Channel {
             }
         }
         geometric.sort_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
+        if self.blockers.len() <= anchor {
+            self.blockers.resize_with(anchor + 1, Default::default);
+        }
+        let blockers = &mut self.blockers[anchor];
         let mut best_arrival: Option<f64> = None;
         for &(length, index, p) in &geometric {
             if best_arrival.is_some_and(|b| b <= length) {
@@ -519,7 +527,10 @@ impl Channel {
             let near_t = p + ut * FACE_CLEARANCE_M;
             // Most candidates are blocked: reject those with one cheap first-hit cast per leg before
             // tracing everything they cross.
-            if world.blocked(a, &near_a) || world.blocked(&near_t, t) {
+            let [at_anchor, at_tag] = blockers.entry(index).or_default();
+            if world.blocked_remembering(a, &near_a, at_anchor)
+                || world.blocked_remembering(&near_t, t, at_tag)
+            {
                 continue;
             }
 

@@ -8,6 +8,7 @@
 //! pipeline step only moved these colliders and refitted the BVH for them, at ten times the cost of
 //! the link it served.
 
+mod blocker;
 pub mod gltf_mesh;
 mod near_faces;
 mod ray_slab;
@@ -20,6 +21,7 @@ use std::path::Path;
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 use rapier3d_f64::prelude::*;
 
+pub use blocker::Blocker;
 pub use reflectors::Reflector;
 pub use shapes::{ColliderView, ShapeView};
 use trajectory::{PathError, Trajectory};
@@ -625,68 +627,6 @@ impl World {
         );
     }
 
-    /// True if the segment `from → to` meets an opaque collider (not a person: bodies are crept
-    /// around). One best-first ray cast that stops at the first such hit: much cheaper than
-    /// [`World::trace`] when most candidate paths are blocked, as reflections in a warehouse are.
-    pub fn blocked(&self, from: &Point3<f64>, to: &Point3<f64>) -> bool {
-        let delta = to - from;
-        let length = delta.norm();
-        if !(length > 1e-12) {
-            return false;
-        }
-        let ray = Ray::new(vector(from.coords), vector(delta / length));
-        let opaque = |c: &Collider| {
-            let info = &self.objects[c.user_data as usize];
-            !info.kind.is_human() && self.materials.get(info.material).opaque
-        };
-        // A hit counts when it is before the end, as rapier's query pipeline counts it.
-        let hits = |c: &Collider| {
-            if let Some(mesh) = c.shape().as_trimesh() {
-                mesh_blocks(mesh, c.position(), &ray, length)
-            } else {
-                c.shape()
-                    .cast_ray(c.position(), &ray, length, true)
-                    .is_some_and(|toi| toi < length)
-            }
-        };
-        if self
-            .moving
-            .iter()
-            .any(|m| opaque(&m.collider) && hits(&m.collider))
-        {
-            return true;
-        }
-        let slab = RaySlab::new(&ray, length);
-        let mut meshes = [None; 8];
-        let mut more_meshes = Vec::new();
-        let mut count = 0;
-        for leaf in self.static_bvh.leaves(|node| slab.hits(&node.aabb())) {
-            let Some(c) = self
-                .statics
-                .get(leaf as usize)
-                .and_then(|h| self.colliders.get(*h))
-            else {
-                continue;
-            };
-            if !opaque(c) {
-                continue;
-            }
-            // Convex colliders first: one cast each, where a mesh walks its triangles (racks hold
-            // their goods, so a leg through a rack usually meets a goods box anyway).
-            if c.shape().as_trimesh().is_none() {
-                if hits(c) {
-                    return true;
-                }
-            } else if let Some(slot) = meshes.get_mut(count) {
-                *slot = Some(c);
-                count += 1;
-            } else {
-                more_meshes.push(c);
-            }
-        }
-        meshes.iter().flatten().chain(&more_meshes).any(|c| hits(c))
-    }
-
     /// Every collider the segment `from → to` passes through, with entry and exit distances, sorted by
     /// entry. `out` is cleared first. Ends inside a collider count from (or to) the end point.
     pub fn trace(&self, from: &Point3<f64>, to: &Point3<f64>, out: &mut Vec<Crossing>) {
@@ -810,22 +750,6 @@ impl Hits {
             &mut self.spilled
         }
     }
-}
-
-/// True if the segment `ray` (unit direction) up to `length` meets a triangle of `mesh` placed by
-/// `pose` before its end: what `cast_ray(..).is_some()` answers, without the best-first search for
-/// the nearest hit (any hit will do).
-fn mesh_blocks(mesh: &TriMesh, pose: &Pose, ray: &Ray, length: f64) -> bool {
-    use parry3d_f64::query::RayCast;
-    let local = ray.inverse_transform_by(pose);
-    let slab = RaySlab::new(&local, length);
-    mesh.bvh()
-        .leaves(|node| slab.hits(&node.aabb()))
-        .any(|leaf| {
-            mesh.triangle(leaf)
-                .cast_local_ray(&local, length, true)
-                .is_some_and(|toi| toi < length)
-        })
 }
 
 fn trajectory_of(

@@ -1,0 +1,184 @@
+//! The any-hit test of a segment against the opaque colliders, and the memory of what blocked a leg.
+//!
+//! [`World::blocked`] asks whether *any* opaque collider cuts a segment, so its answer does not depend
+//! on the order in which colliders (and a mesh's triangles) are tried. A link's reflected legs move a
+//! few centimetres between exchanges, and what blocked a leg usually blocks it again: trying that first
+//! ends most tests with two box tests and one triangle test, where the search walks the static BVH and
+//! then a rack mesh's BVH. The remembered collider is tried only as the search would try it: its BVH
+//! leaf's box against the ray's slab, then its shape. The search reaches a leaf iff the leaf's box
+//! passes (its ancestors' boxes contain it, and the slab test is monotone under containment: a larger
+//! box gives each axis a wider interval, rounding included), so a remembered blocker ends the test early
+//! and never changes its answer.
+
+use nalgebra::Point3;
+use parry3d_f64::query::RayCast;
+use rapier3d_f64::prelude::*;
+
+use super::World;
+use super::ray_slab::RaySlab;
+
+/// What blocked a leg when it was last tested: a cache for [`World::blocked_remembering`] (the default
+/// remembers nothing).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Blocker(Option<Found>);
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Found {
+    /// `World::moving[i]`.
+    Moving(usize),
+    /// A convex static collider: its leaf in the static BVH.
+    Convex(u32),
+    /// A triangle (its leaf in the mesh's BVH) of the mesh at this static BVH leaf.
+    Triangle(u32, u32),
+}
+
+impl World {
+    /// True if the segment `from → to` meets an opaque collider (not a person: bodies are crept
+    /// around). A search that stops at the first such hit: much cheaper than [`World::trace`] when most
+    /// candidate paths are blocked, as reflections in a warehouse are.
+    pub fn blocked(&self, from: &Point3<f64>, to: &Point3<f64>) -> bool {
+        self.blocked_remembering(from, to, &mut Blocker::default())
+    }
+
+    /// [`World::blocked`], trying first what blocked the same leg last time (`blocker`, updated to what
+    /// blocks it now). The answer is the same; it comes faster when the leg has moved little.
+    pub fn blocked_remembering(
+        &self,
+        from: &Point3<f64>,
+        to: &Point3<f64>,
+        blocker: &mut Blocker,
+    ) -> bool {
+        let delta = to - from;
+        let length = delta.norm();
+        if !(length > 1e-12) {
+            return false;
+        }
+        let ray = Ray::new(super::vector(from.coords), super::vector(delta / length));
+        let slab = RaySlab::new(&ray, length);
+        if blocker
+            .0
+            .is_some_and(|found| self.blocks(found, &ray, &slab, length))
+        {
+            return true;
+        }
+        blocker.0 = self.find_blocker(&ray, &slab, length);
+        blocker.0.is_some()
+    }
+
+    fn opaque(&self, c: &Collider) -> bool {
+        let info = &self.objects[c.user_data as usize];
+        !info.kind.is_human() && self.materials.get(info.material).opaque
+    }
+
+    /// The static collider at a BVH leaf.
+    fn static_at(&self, leaf: u32) -> Option<&Collider> {
+        self.colliders.get(*self.statics.get(leaf as usize)?)
+    }
+
+    /// True if `found` cuts the segment, tested as [`World::find_blocker`] would test it.
+    fn blocks(&self, found: Found, ray: &Ray, slab: &RaySlab, length: f64) -> bool {
+        let reached = |leaf| {
+            self.static_bvh
+                .leaf_node(leaf)
+                .is_some_and(|node| slab.hits(&node.aabb()))
+        };
+        match found {
+            Found::Moving(i) => self
+                .moving
+                .get(i)
+                .is_some_and(|m| self.opaque(&m.collider) && hits(&m.collider, ray, length)),
+            Found::Convex(leaf) => {
+                reached(leaf)
+                    && self
+                        .static_at(leaf)
+                        .is_some_and(|c| self.opaque(c) && hits(c, ray, length))
+            }
+            Found::Triangle(leaf, triangle) => {
+                let Some(c) = self
+                    .static_at(leaf)
+                    .filter(|c| reached(leaf) && self.opaque(c))
+                else {
+                    return false;
+                };
+                let Some(mesh) = c.shape().as_trimesh() else {
+                    return false;
+                };
+                let local = ray.inverse_transform_by(c.position());
+                let local_slab = RaySlab::new(&local, length);
+                mesh.bvh()
+                    .leaf_node(triangle)
+                    .is_some_and(|node| local_slab.hits(&node.aabb()))
+                    && triangle_blocks(mesh, triangle, &local, length)
+            }
+        }
+    }
+
+    /// The first opaque collider found to cut the segment: the moving ones, then the static convex
+    /// ones, then the static meshes (a mesh walks its triangles where a convex collider takes one cast;
+    /// racks hold their goods boxes, so a leg through a rack usually meets a box anyway).
+    fn find_blocker(&self, ray: &Ray, slab: &RaySlab, length: f64) -> Option<Found> {
+        if let Some(i) = self
+            .moving
+            .iter()
+            .position(|m| self.opaque(&m.collider) && hits(&m.collider, ray, length))
+        {
+            return Some(Found::Moving(i));
+        }
+        let mut meshes = [(0, None); 8];
+        let mut more_meshes = Vec::new();
+        let mut count = 0;
+        for leaf in self.static_bvh.leaves(|node| slab.hits(&node.aabb())) {
+            let Some(c) = self.static_at(leaf) else {
+                continue;
+            };
+            if !self.opaque(c) {
+                continue;
+            }
+            match c.shape().as_trimesh() {
+                None if hits(c, ray, length) => return Some(Found::Convex(leaf)),
+                None => {}
+                Some(mesh) => match meshes.get_mut(count) {
+                    Some(slot) => {
+                        *slot = (leaf, Some((c, mesh)));
+                        count += 1;
+                    }
+                    None => more_meshes.push((leaf, Some((c, mesh)))),
+                },
+            }
+        }
+        meshes.iter().chain(&more_meshes).find_map(|&(leaf, mesh)| {
+            let (c, mesh) = mesh?;
+            let triangle = mesh_blocker(mesh, c.position(), ray, length)?;
+            Some(Found::Triangle(leaf, triangle))
+        })
+    }
+}
+
+/// True if `c` is hit before the end of the segment (as rapier's query pipeline counts a hit).
+fn hits(c: &Collider, ray: &Ray, length: f64) -> bool {
+    if let Some(mesh) = c.shape().as_trimesh() {
+        mesh_blocker(mesh, c.position(), ray, length).is_some()
+    } else {
+        c.shape()
+            .cast_ray(c.position(), ray, length, true)
+            .is_some_and(|toi| toi < length)
+    }
+}
+
+/// A triangle of `mesh` placed by `pose` that the segment `ray` (unit direction) up to `length` meets
+/// before its end: what `cast_ray(..).is_some()` answers, without the best-first search for the
+/// nearest hit (any hit will do).
+fn mesh_blocker(mesh: &TriMesh, pose: &Pose, ray: &Ray, length: f64) -> Option<u32> {
+    let local = ray.inverse_transform_by(pose);
+    let slab = RaySlab::new(&local, length);
+    mesh.bvh()
+        .leaves(|node| slab.hits(&node.aabb()))
+        .find(|&leaf| triangle_blocks(mesh, leaf, &local, length))
+}
+
+/// True if triangle `index` of `mesh` meets the segment `local` (mesh frame) before its end.
+fn triangle_blocks(mesh: &TriMesh, index: u32, local: &Ray, length: f64) -> bool {
+    mesh.triangle(index)
+        .cast_local_ray(local, length, true)
+        .is_some_and(|toi| toi < length)
+}
