@@ -575,7 +575,8 @@ impl World {
 
     /// The reflectors that can carry a first-order reflection from `a` to `t` with at most `max_excess_m`
     /// of extra path: the floor, and the faces whose bounds can hold a point P with |AP| + |PT| ≤ L + e
-    /// (inside the ellipsoid with foci `a`, `t`). The reflector BVH is walked with that test on every
+    /// (inside the ellipsoid with foci `a`, `t`) and that face both ends ([`Reflector::faces`]: the
+    /// others have no reflection point). The reflector BVH is walked with that test on every
     /// node (|A − box| + |T − box| ≤ L + e bounds |AP| + |PT| from below for any P in the box), so whole
     /// subtrees off the ellipsoid are skipped and the cost grows with the faces nearby, not with the
     /// world. `out` is cleared first.
@@ -593,7 +594,12 @@ impl World {
         let reachable = |node: &parry3d_f64::partitioning::BvhNode| {
             near_faces::reaches(&node.aabb(), av, tv, budget)
         };
-        out.extend(self.reflector_bvh.leaves(reachable).map(|i| i + 1));
+        out.extend(
+            self.reflector_bvh
+                .leaves(reachable)
+                .map(|i| i + 1)
+                .filter(|&i| self.reflectors[i as usize].faces(a, t, 0.0)),
+        );
     }
 
     /// [`World::reflectors_near`] for the exchanges of one link, `link` (any small index the caller
@@ -620,6 +626,7 @@ impl World {
         links[link].find(
             &self.reflector_bvh,
             &self.reflector_boxes,
+            &self.reflectors[1..],
             a,
             t,
             budget,

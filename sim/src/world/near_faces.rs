@@ -8,11 +8,19 @@
 //! budget every face of the exact set is among those remembered, and the exact test on each
 //! remembered face keeps exactly the exact set (a face passes the BVH walk iff its own box passes,
 //! since the boxes of its ancestors contain it).
+//!
+//! Only faces that can reflect are kept: those facing both ends ([`Reflector::faces`]). A face is
+//! remembered unless an end is more than [`SLACK_M`] behind its plane: the height of an end above a
+//! plane changes by at most the end's movement, which stays within [`SLACK_M`] while the faces are
+//! used, so a face left out cannot come to face both ends; each exchange then tests the exact
+//! condition on the faces remembered.
 
 use nalgebra::Point3;
 use parry3d_f64::bounding_volume::Aabb;
 use parry3d_f64::math::Vector;
 use parry3d_f64::partitioning::Bvh;
+
+use super::Reflector;
 
 /// How much wider the remembered ellipsoid is than the exact one, m (in |AP| + |PT|). A tag walking
 /// at 1–2 m/s moves 0.1–0.2 m between exchanges of one anchor, so the faces serve about five of them;
@@ -47,12 +55,14 @@ pub(super) struct NearFaces {
 }
 
 impl NearFaces {
-    /// Calls `keep` with every leaf of `bvh` (indexing `boxes`) whose box reaches the ellipsoid of `a`,
-    /// `t` and `budget`, in the BVH's traversal order.
+    /// Calls `keep` with every leaf of `bvh` (indexing `boxes` and `faces`) whose box reaches the
+    /// ellipsoid of `a`, `t` and `budget` and whose face faces both ends, in the BVH's traversal order.
+    #[allow(clippy::too_many_arguments)]
     pub(super) fn find(
         &mut self,
         bvh: &Bvh,
         boxes: &[Aabb],
+        faces: &[Reflector],
         a: &Point3<f64>,
         t: &Point3<f64>,
         budget: f64,
@@ -64,26 +74,38 @@ impl NearFaces {
             .map_or(f64::INFINITY, |(la, lt)| (a - la).norm() + (t - lt).norm());
         self.last = Some((*a, *t));
         let drift = (a - self.a).norm() + (t - self.t).norm();
-        let remembered = self.budget_m > 0.0 && budget + drift + ROUNDING_M <= self.budget_m;
+        let remembered = self.budget_m > 0.0
+            && budget + drift + ROUNDING_M <= self.budget_m
+            && drift + ROUNDING_M <= SLACK_M;
+        let facing = |i: u32, margin_m: f64| {
+            faces
+                .get(i as usize)
+                .is_some_and(|f| f.faces(a, t, margin_m))
+        };
         if !remembered {
             self.budget_m = 0.0;
             self.faces.clear();
             if !(step <= MAX_USEFUL_MOVE_M) {
                 // The ends jump (or this is the link's first exchange): the exact set, not kept.
                 for i in bvh.leaves(|node| reaches(&node.aabb(), av, tv, budget)) {
-                    keep(i);
+                    if facing(i, 0.0) {
+                        keep(i);
+                    }
                 }
                 return;
             }
             let wide = budget + SLACK_M;
-            self.faces
-                .extend(bvh.leaves(|node| reaches(&node.aabb(), av, tv, wide)));
+            self.faces.extend(
+                bvh.leaves(|node| reaches(&node.aabb(), av, tv, wide))
+                    .filter(|&i| facing(i, SLACK_M)),
+            );
             (self.a, self.t, self.budget_m) = (*a, *t, wide);
         }
         for &i in &self.faces {
             if boxes
                 .get(i as usize)
                 .is_some_and(|b| reaches(b, av, tv, budget))
+                && facing(i, 0.0)
             {
                 keep(i);
             }

@@ -18,6 +18,12 @@ pub const MIN_REFLECTOR_AREA_M2: f64 = 0.05;
 /// not reflect a first path either, m: about the Fresnel-zone radius √(λ·d/4) for a metre's leg.
 pub const MIN_REFLECTOR_WIDTH_M: f64 = 0.1;
 
+/// How far in front of a face both ends of a path must be for the face to reflect it, m. Normals
+/// point out of their solid (box faces by construction, mesh triangles by their winding); behind a face
+/// is inside its solid, where no reflected first path starts, and an end on the plane makes no
+/// reflection.
+pub const MIN_HEIGHT_M: f64 = 1e-9;
+
 /// The shape of a reflecting face.
 
 #[derive(Debug, Clone, PartialEq)]
@@ -136,6 +142,21 @@ impl Reflector {
         }
     }
 
+    /// Signed height of `p` above the face's plane, m (positive in front).
+    #[inline]
+    pub fn height_of(&self, p: &Point3<f64>) -> f64 {
+        (p - self.point).dot(&self.normal)
+    }
+
+    /// True if both `a` and `t` are more than [`MIN_HEIGHT_M`] − `margin_m` in front of the plane:
+    /// with `margin_m` = 0, the condition for a reflection point to exist (the test
+    /// [`Reflector::reflection_point_within`] makes, bit for bit).
+    #[inline]
+    pub fn faces(&self, a: &Point3<f64>, t: &Point3<f64>, margin_m: f64) -> bool {
+        let min = MIN_HEIGHT_M - margin_m;
+        self.height_of(a) > min && self.height_of(t) > min
+    }
+
     /// The first-order reflection point of the path `a → t` on this face, if it exists.
     pub fn reflection_point(&self, a: &Point3<f64>, t: &Point3<f64>) -> Option<Point3<f64>> {
         self.reflection_point_within(a, t, f64::INFINITY)
@@ -151,12 +172,8 @@ impl Reflector {
         max_length_m: f64,
     ) -> Option<Point3<f64>> {
         let n = self.normal.into_inner();
-        let da = (a - self.point).dot(&n);
-        let dt = (t - self.point).dot(&n);
-        // Both ends in front of the face (normals point out of their solid: box faces by construction,
-        // mesh triangles by their winding), off the plane. Behind a face is inside its solid, where no
-        // reflected first path starts.
-        if !(da > 1e-9 && dt > 1e-9) {
+        let (da, dt) = (self.height_of(a), self.height_of(t));
+        if !(da > MIN_HEIGHT_M && dt > MIN_HEIGHT_M) {
             return None;
         }
         if (t - a).norm_squared() + 4.0 * da * dt > max_length_m * max_length_m {
