@@ -83,10 +83,9 @@ impl World {
                 .is_some_and(|node| slab.hits(&node.aabb()))
         };
         match found {
-            Found::Moving(i) => self
-                .moving
-                .get(i)
-                .is_some_and(|m| self.opaque(&m.collider) && hits(&m.collider, ray, length)),
+            Found::Moving(i) => self.moving.get(i).is_some_and(|m| {
+                slab.hits(&m.aabb) && self.opaque(&m.collider) && hits(&m.collider, ray, length)
+            }),
             Found::Convex(leaf) => {
                 reached(leaf)
                     && self
@@ -117,11 +116,9 @@ impl World {
     /// ones, then the static meshes (a mesh walks its triangles where a convex collider takes one cast;
     /// racks hold their goods boxes, so a leg through a rack usually meets a box anyway).
     fn find_blocker(&self, ray: &Ray, slab: &RaySlab, length: f64) -> Option<Found> {
-        if let Some(i) = self
-            .moving
-            .iter()
-            .position(|m| self.opaque(&m.collider) && hits(&m.collider, ray, length))
-        {
+        if let Some(i) = self.moving.iter().position(|m| {
+            slab.hits(&m.aabb) && self.opaque(&m.collider) && hits(&m.collider, ray, length)
+        }) {
             return Some(Found::Moving(i));
         }
         let mut meshes = [(0, None); 8];

@@ -137,8 +137,8 @@ struct Mover {
     pose: Pose,
 }
 
-/// Margin added to the static colliders' AABBs, m: the BVH only culls, the shape casts decide, so a
-/// box a hair too large costs nothing and one a hair too tight could lose a grazing hit.
+/// Margin added to the colliders' AABBs, m: the BVH and the slab tests only cull, the shape casts
+/// decide, so a box a hair too large costs nothing and one a hair too tight could lose a grazing hit.
 const STATIC_AABB_MARGIN_M: f64 = 1e-3;
 
 /// Index into [`World::movers`] of the robot; the person is next, then the pedestrians in order.
@@ -155,6 +155,10 @@ struct MovingCollider {
     mover: usize,
     mover_from_shape: Pose,
     collider: Collider,
+    /// The collider's AABB at its current pose, grown by [`STATIC_AABB_MARGIN_M`]: a ray that misses
+    /// it misses the shape, so most casts are settled by one slab test (bodies and the chassis are
+    /// small beside the links).
+    aabb: Aabb,
 }
 
 /// The rapier scene and what uwbsim knows about its colliders.
@@ -337,6 +341,7 @@ impl World {
         self.moving.push(MovingCollider {
             mover,
             mover_from_shape,
+            aabb: collider.compute_aabb().loosened(STATIC_AABB_MARGIN_M),
             collider,
         });
     }
@@ -524,6 +529,7 @@ impl World {
         for m in &mut self.moving {
             m.collider
                 .set_position(self.movers[m.mover].pose * m.mover_from_shape);
+            m.aabb = m.collider.compute_aabb().loosened(STATIC_AABB_MARGIN_M);
         }
     }
 
@@ -652,7 +658,12 @@ impl World {
             .leaves(|node| slab.hits(&node.aabb()))
             .filter_map(|leaf| self.colliders.get(*self.statics.get(leaf as usize)?));
         // Each collider is tested as rapier's query pipeline (`intersect_ray`) tests those it reaches.
-        for collider in statics.chain(self.moving.iter().map(|m| &m.collider)) {
+        let moving = self
+            .moving
+            .iter()
+            .filter(|m| slab.hits(&m.aabb))
+            .map(|m| &m.collider);
+        for collider in statics.chain(moving) {
             let object = collider.user_data as ObjectId;
             let shape = collider.shape();
             if let Some(mesh) = shape.as_trimesh() {
