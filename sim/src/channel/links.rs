@@ -236,6 +236,11 @@ pub struct Channel {
     /// Per anchor, per reflector: what blocked the legs (anchor side, tag side) of its reflection at
     /// the last exchange (a cache: see [`World::blocked_remembering`]).
     blockers: Vec<std::collections::HashMap<u32, [Blocker; 2]>>,
+    /// Per anchor, what blocked the direct path at the last exchange (a cache, as `blockers`).
+    direct_blockers: Vec<Blocker>,
+    /// True when `crossings` were not traced for the current exchange (its direct path was known to be
+    /// blocked without them).
+    crossings_untraced: bool,
 }
 
 impl Channel {
@@ -260,6 +265,8 @@ impl Channel {
             near: Vec::new(),
             geometric: Vec::new(),
             blockers: Vec::new(),
+            direct_blockers: Vec::new(),
+            crossings_untraced: false,
         }
     }
 
@@ -296,7 +303,7 @@ impl Channel {
         let tag = Point3::from(poses.tag.translation.vector);
         let true_range_m = (tag - a).norm();
 
-        let direct = self.direct_path(world, &a, &tag, rng);
+        let direct = self.direct_path(world, anchor, &a, &tag, rng);
         let (budget, dropouts) = (self.params.link_budget, self.params.dropouts);
         let (anchor_antenna, tag_antenna) = (self.params.anchor_antenna, self.params.tag_antenna);
         let power = |c: &Candidate| {
@@ -349,7 +356,7 @@ impl Channel {
             path_length_m: 0.0,
         };
         let Some((path, power_dbm)) = best else {
-            return lost(f64::NEG_INFINITY, self.opaque_crossed(world));
+            return lost(f64::NEG_INFINITY, self.opaque_crossed(world, &a, &tag));
         };
         if !detected(power_dbm) {
             return lost(power_dbm, path.crossed);
@@ -446,27 +453,54 @@ impl Channel {
         })
     }
 
-    /// Materials of the opaque objects on the direct path (for a lost link's record).
-    fn opaque_crossed(&self, world: &World) -> Vec<(MaterialId, f64)> {
+    /// Materials of the opaque objects on the direct path `a → t` (for a lost link's record).
+    fn opaque_crossed(
+        &mut self,
+        world: &World,
+        a: &Point3<f64>,
+        t: &Point3<f64>,
+    ) -> Vec<(MaterialId, f64)> {
+        if self.crossings_untraced {
+            world.trace(a, t, &mut self.crossings);
+            self.crossings_untraced = false;
+        }
         self.crossings
             .iter()
             .map(|c| (world.objects()[c.object as usize].material, c.thickness_m()))
             .collect()
     }
 
-    /// The direct path, unless an opaque obstacle blocks it.
+    /// The direct path of anchor `anchor`, unless an opaque obstacle blocks it.
     fn direct_path(
         &mut self,
         world: &World,
+        anchor: usize,
         a: &Point3<f64>,
         t: &Point3<f64>,
         rng: &mut impl Rng,
     ) -> Option<Candidate> {
+        if self.direct_blockers.len() <= anchor {
+            self.direct_blockers
+                .resize_with(anchor + 1, Default::default);
+        }
+        let blocker = &mut self.direct_blockers[anchor];
+        // With no body on the path, an opaque crossing anywhere makes `path_effects` give up before it
+        // draws anything: if the trace would list what blocked this link last time, the path is blocked
+        // and the trace (a walk of every mesh it crosses) is not needed.
+        self.crossings_untraced =
+            world.trace_crosses(a, t, blocker) && !world.trace_crosses_a_person(a, t);
+        if self.crossings_untraced {
+            return None;
+        }
         let mut crossings = std::mem::take(&mut self.crossings);
         world.trace(a, t, &mut crossings);
         let along = path_effects(world, &self.params, &crossings, a, t, rng);
         self.crossings = crossings;
-        let along = along?;
+        let Some(along) = along else {
+            world.remember_blocker(a, t, blocker);
+            return None;
+        };
+        *blocker = Blocker::default();
         let dir = (t - a).normalize();
         Some(Candidate {
             class: along.class(LinkClass::Los),

@@ -65,6 +65,73 @@ impl World {
         blocker.0.is_some()
     }
 
+    /// Makes `blocker` remember an opaque collider that cuts `from → to`, or nothing if none does.
+    pub fn remember_blocker(&self, from: &Point3<f64>, to: &Point3<f64>, blocker: &mut Blocker) {
+        blocker.0 = None;
+        self.blocked_remembering(from, to, blocker);
+    }
+
+    /// True if [`World::trace`] of `from → to` would report a crossing of the opaque collider that
+    /// `blocker` remembers: that collider tested as `trace` tests it (its BVH leaf's box, then its
+    /// shape's cast; for a mesh, the remembered triangle's box and cast), which is all it takes for
+    /// `trace` to list it. False when `blocker` remembers nothing.
+    pub fn trace_crosses(&self, from: &Point3<f64>, to: &Point3<f64>, blocker: &Blocker) -> bool {
+        let Some(found) = blocker.0 else {
+            return false;
+        };
+        let delta = to - from;
+        let length = delta.norm();
+        if !(length > 1e-12) {
+            return false;
+        }
+        let ray = Ray::new(super::vector(from.coords), super::vector(delta / length));
+        let slab = RaySlab::new(&ray, length);
+        let convex_crossed = |c: &Collider| {
+            self.opaque(c)
+                && c.shape().as_trimesh().is_none()
+                && c.shape()
+                    .cast_ray_and_get_normal(c.position(), &ray, length, true)
+                    .is_some()
+        };
+        match found {
+            Found::Moving(i) => self
+                .moving
+                .get(i)
+                .is_some_and(|m| slab.hits(&m.aabb) && convex_crossed(&m.collider)),
+            Found::Convex(leaf) => {
+                self.reached(leaf, &slab) && self.static_at(leaf).is_some_and(convex_crossed)
+            }
+            Found::Triangle(leaf, triangle) => {
+                let Some(c) = self
+                    .static_at(leaf)
+                    .filter(|c| self.reached(leaf, &slab) && self.opaque(c))
+                else {
+                    return false;
+                };
+                let Some(mesh) = c.shape().as_trimesh() else {
+                    return false;
+                };
+                // As `trimesh_crossings` casts: one hit is at least one crossing.
+                let local = ray.inverse_transform_by(c.position());
+                let local_slab = RaySlab::new(&local, length);
+                mesh.bvh()
+                    .leaf_node(triangle)
+                    .is_some_and(|node| local_slab.hits(&node.aabb()))
+                    && mesh
+                        .triangle(triangle)
+                        .cast_local_ray(&local, length, false)
+                        .is_some()
+            }
+        }
+    }
+
+    /// True if the search of the static BVH with `slab` reaches `leaf`.
+    fn reached(&self, leaf: u32, slab: &RaySlab) -> bool {
+        self.static_bvh
+            .leaf_node(leaf)
+            .is_some_and(|node| slab.hits(&node.aabb()))
+    }
+
     fn opaque(&self, c: &Collider) -> bool {
         let info = &self.objects[c.user_data as usize];
         !info.kind.is_human() && self.materials.get(info.material).opaque
@@ -77,11 +144,7 @@ impl World {
 
     /// True if `found` cuts the segment, tested as [`World::find_blocker`] would test it.
     fn blocks(&self, found: Found, ray: &Ray, slab: &RaySlab, length: f64) -> bool {
-        let reached = |leaf| {
-            self.static_bvh
-                .leaf_node(leaf)
-                .is_some_and(|node| slab.hits(&node.aabb()))
-        };
+        let reached = |leaf| self.reached(leaf, slab);
         match found {
             Found::Moving(i) => self.moving.get(i).is_some_and(|m| {
                 slab.hits(&m.aabb) && self.opaque(&m.collider) && hits(&m.collider, ray, length)

@@ -640,6 +640,26 @@ impl World {
         );
     }
 
+    /// True if [`World::trace`] of `from → to` would report a crossing of a person (the followed
+    /// person or a pedestrian): each body collider tested as `trace` tests it.
+    pub fn trace_crosses_a_person(&self, from: &Point3<f64>, to: &Point3<f64>) -> bool {
+        let delta = to - from;
+        let length = delta.norm();
+        if !(length > 1e-12) {
+            return false;
+        }
+        let forward = Ray::new(vector(from.coords), vector(delta / length));
+        let slab = RaySlab::new(&forward, length);
+        self.moving.iter().any(|m| {
+            let c = &m.collider;
+            self.objects[c.user_data as usize].kind.is_human()
+                && slab.hits(&m.aabb)
+                && c.shape()
+                    .cast_ray_and_get_normal(c.position(), &forward, length, true)
+                    .is_some()
+        })
+    }
+
     /// Every collider the segment `from → to` passes through, with entry and exit distances, sorted by
     /// entry. `out` is cleared first. Ends inside a collider count from (or to) the end point.
     pub fn trace(&self, from: &Point3<f64>, to: &Point3<f64>, out: &mut Vec<Crossing>) {
