@@ -45,6 +45,10 @@ pub struct Reflector {
     pub face: Face,
     /// The object the face belongs to (its material reflects); `None` for the floor (concrete).
     pub object: Option<ObjectId>,
+    /// For a polygon, its edges in order: `(v0, v1 − v0)` for each edge v0 → v1, the last closing the
+    /// polygon. Kept so that [`Reflector::contains`] subtracts nothing that is known before the query
+    /// (the same differences, so the same bits).
+    edges: Vec<(Point3<f64>, Vector3<f64>)>,
 }
 
 impl Reflector {
@@ -55,6 +59,7 @@ impl Reflector {
             normal: Vector3::z_axis(),
             face: Face::Plane,
             object: None,
+            edges: Vec::new(),
         }
     }
 
@@ -85,15 +90,32 @@ impl Reflector {
                 }
                 let mut n = Vector3::zeros();
                 n[axis] = sign;
-                faces.push(Self {
-                    point: polygon[0],
-                    normal: Unit::new_normalize(pose.rotation * n),
-                    face: Face::Polygon(polygon),
-                    object: Some(object),
-                });
+                faces.push(Self::polygon(
+                    polygon,
+                    Unit::new_normalize(pose.rotation * n),
+                    object,
+                ));
             }
         }
         faces
+    }
+
+    /// A convex polygon face of `object` (vertices in order, at least one) with this normal.
+    fn polygon(vertices: Vec<Point3<f64>>, normal: Unit<Vector3<f64>>, object: ObjectId) -> Self {
+        let closing = vertices.last().zip(vertices.first());
+        let edges = vertices
+            .windows(2)
+            .map(|w| (w[0], w[1]))
+            .chain(closing.map(|(l, f)| (*l, *f)))
+            .map(|(v0, v1)| (v0, v1 - v0))
+            .collect();
+        Self {
+            point: vertices[0],
+            normal,
+            face: Face::Polygon(vertices),
+            object: Some(object),
+            edges,
+        }
     }
 
     /// One reflector per mesh triangle of at least [`MIN_REFLECTOR_AREA_M2`].
@@ -111,12 +133,7 @@ impl Reflector {
                 let area = n.norm() / 2.0;
                 let longest = (b - a).norm().max((c - b).norm()).max((a - c).norm());
                 (area >= MIN_REFLECTOR_AREA_M2 && 2.0 * area / longest >= MIN_REFLECTOR_WIDTH_M)
-                    .then(|| Self {
-                        point: a,
-                        normal: Unit::new_normalize(n),
-                        face: Face::Polygon(vec![a, b, c]),
-                        object: Some(object),
-                    })
+                    .then(|| Self::polygon(vec![a, b, c], Unit::new_normalize(n), object))
             })
             .collect()
     }
@@ -191,18 +208,11 @@ impl Reflector {
     fn contains(&self, p: &Point3<f64>) -> bool {
         match &self.face {
             Face::Plane => true,
-            Face::Polygon(vertices) => {
+            Face::Polygon(_) => {
                 let n = self.normal.into_inner();
                 let mut sign = 0.0;
-                // Each edge v0 → v1, the last closing the polygon (no `%` in the loop: an integer
-                // division per edge was a good part of the test's time).
-                let closing = vertices.last().zip(vertices.first());
-                let edges = vertices
-                    .windows(2)
-                    .map(|w| (w[0], w[1]))
-                    .chain(closing.map(|(l, f)| (*l, *f)));
-                for (v0, v1) in edges {
-                    let side = (v1 - v0).cross(&(p - v0)).dot(&n);
+                for (v0, edge) in &self.edges {
+                    let side = edge.cross(&(p - v0)).dot(&n);
                     if side.abs() < 1e-12 {
                         continue;
                     }
