@@ -102,10 +102,11 @@ impl NearFaces {
             (self.a, self.t, self.budget_m) = (*a, *t, wide);
         }
         for &i in &self.faces {
-            if boxes
-                .get(i as usize)
-                .is_some_and(|b| reaches(b, av, tv, budget))
-                && facing(i, 0.0)
+            // Facing first: two dot products, where the box test takes two square roots.
+            if facing(i, 0.0)
+                && boxes
+                    .get(i as usize)
+                    .is_some_and(|b| reaches(b, av, tv, budget))
             {
                 keep(i);
             }
