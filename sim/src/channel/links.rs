@@ -562,9 +562,16 @@ impl Channel {
             // Most candidates are blocked: reject those with one cheap first-hit cast per leg before
             // tracing everything they cross.
             let [at_anchor, at_tag] = blockers.entry(index).or_default();
-            if world.blocked_remembering(a, &near_a, at_anchor)
-                || world.blocked_remembering(&near_t, t, at_tag)
-            {
+            // Either blocked leg rejects the candidate; the leg remembered as blocked goes first, as a
+            // free leg's test has to search everything.
+            let tag_first = at_anchor.is_empty() && !at_tag.is_empty();
+            let mut anchor_leg = || world.blocked_remembering(a, &near_a, at_anchor);
+            let blocked = if tag_first {
+                world.blocked_remembering(&near_t, t, at_tag) || anchor_leg()
+            } else {
+                anchor_leg() || world.blocked_remembering(&near_t, t, at_tag)
+            };
+            if blocked {
                 continue;
             }
 

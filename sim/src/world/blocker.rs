@@ -22,6 +22,13 @@ use super::ray_slab::RaySlab;
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct Blocker(Option<Found>);
 
+impl Blocker {
+    /// True if it remembers nothing (the leg was free, or never tested).
+    pub fn is_empty(&self) -> bool {
+        self.0.is_none()
+    }
+}
+
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Found {
     /// `World::moving[i]`.
