@@ -24,6 +24,17 @@ pub const MIN_REFLECTOR_WIDTH_M: f64 = 0.1;
 /// reflection.
 pub const MIN_HEIGHT_M: f64 = 1e-9;
 
+/// How far outside a polygon's bounds a point may be and still be tested edge by edge, m.
+///
+/// A point further out than this is off the face, and [`Reflector::contains`] would say so: every
+/// polygon reflector is convex with edges and widths of at least [`MIN_REFLECTOR_WIDTH_M`] (a
+/// triangle's shortest edge is at least its height over the longest), so a point outside it by more
+/// than this margin lies outside some edge by at least margin · sin(α/2) (α its smallest angle: above
+/// 1e-4 rad even for a kilometre-long face) and inside another by at least a width. `contains` then
+/// sees two sides of opposite signs, each orders of magnitude above the 1e-12 below which it ignores a
+/// side, and above its rounding.
+const BOUNDS_MARGIN_M: f64 = 1e-3;
+
 /// The shape of a reflecting face.
 
 #[derive(Debug, Clone, PartialEq)]
@@ -49,6 +60,8 @@ pub struct Reflector {
     /// polygon. Kept so that [`Reflector::contains`] subtracts nothing that is known before the query
     /// (the same differences, so the same bits).
     edges: Vec<(Point3<f64>, Vector3<f64>)>,
+    /// For a polygon, its axis-aligned bounds grown by [`BOUNDS_MARGIN_M`] (min, max corners).
+    bounds: (Point3<f64>, Point3<f64>),
 }
 
 impl Reflector {
@@ -60,6 +73,10 @@ impl Reflector {
             face: Face::Plane,
             object: None,
             edges: Vec::new(),
+            bounds: (
+                Point3::from(Vector3::repeat(f64::NEG_INFINITY)),
+                Point3::from(Vector3::repeat(f64::INFINITY)),
+            ),
         }
     }
 
@@ -109,7 +126,15 @@ impl Reflector {
             .chain(closing.map(|(l, f)| (*l, *f)))
             .map(|(v0, v1)| (v0, v1 - v0))
             .collect();
+        let margin = Vector3::repeat(BOUNDS_MARGIN_M);
+        let lo = vertices
+            .iter()
+            .fold(Vector3::repeat(f64::INFINITY), |m, v| m.inf(&v.coords));
+        let hi = vertices
+            .iter()
+            .fold(Vector3::repeat(f64::NEG_INFINITY), |m, v| m.sup(&v.coords));
         Self {
+            bounds: (Point3::from(lo - margin), Point3::from(hi + margin)),
             point: vertices[0],
             normal,
             face: Face::Polygon(vertices),
@@ -201,7 +226,10 @@ impl Reflector {
         // The segment a → image crosses the plane at fraction s = da / (da + dt).
         let s = da / (da + dt);
         let p = a + (image - a) * s;
-        self.contains(&p).then_some(p)
+        // Most specular points miss the face by far: six comparisons settle them (see BOUNDS_MARGIN_M).
+        let (lo, hi) = &self.bounds;
+        let within = (0..3).all(|i| lo[i] <= p[i] && p[i] <= hi[i]);
+        (within && self.contains(&p)).then_some(p)
     }
 
     /// True if `p` (on the plane) lies on the face.
@@ -256,6 +284,55 @@ mod tests {
                 .reflection_point_within(&a, &t, 5.001)
                 .is_some()
         );
+    }
+
+    /// The bounds test only ever rejects points `contains` rejects too: random triangles and boxes
+    /// of the sizes that reflect, random points of their planes near and far.
+    #[test]
+    fn points_outside_the_bounds_are_off_the_face() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        let mut outside = 0;
+        for k in 0..4000 {
+            let mut point = |rng: &mut rand_chacha::ChaCha8Rng, r: f64| {
+                Point3::new(
+                    rng.random_range(-r..r),
+                    rng.random_range(-r..r),
+                    rng.random_range(-r..r),
+                )
+            };
+            let faces = if k % 2 == 0 {
+                let v = [
+                    point(&mut rng, 5.0),
+                    point(&mut rng, 5.0),
+                    point(&mut rng, 5.0),
+                ];
+                Reflector::mesh_faces(&v, &[[0, 1, 2]], 0)
+            } else {
+                let half = Vector3::new(
+                    rng.random_range(0.05..3.0),
+                    rng.random_range(0.05..3.0),
+                    rng.random_range(0.05..3.0),
+                );
+                let pose = Isometry3::new(point(&mut rng, 5.0).coords, point(&mut rng, 3.0).coords);
+                Reflector::box_faces(&pose, &half, 0)
+            };
+            for face in &faces {
+                for _ in 0..20 {
+                    // A point of the plane: near the face's edges at first, then anywhere.
+                    let scale = [1e-5, 1e-3, 0.1, 10.0][rng.random_range(0..4)];
+                    let q = face.point + (point(&mut rng, 1.0) - Point3::origin()) * scale * 10.0;
+                    let n = face.normal.into_inner();
+                    let p = q - n * (q - face.point).dot(&n);
+                    let (lo, hi) = &face.bounds;
+                    if !(0..3).all(|i| lo[i] <= p[i] && p[i] <= hi[i]) {
+                        outside += 1;
+                        assert!(!face.contains(&p), "{face:?} {p:?}");
+                    }
+                }
+            }
+        }
+        assert!(outside > 10_000, "{outside}");
     }
 
     #[test]
