@@ -133,8 +133,12 @@ pub enum WorldError {
 #[derive(Debug, Clone)]
 struct Mover {
     trajectory: Trajectory,
+    /// Its trajectory's pose at the current time.
+    planar: trajectory::PlanarPose,
     /// world_from_mover at the current time.
     pose: Pose,
+    /// False if the last step left it where it was (its colliders then keep their poses).
+    moved: bool,
 }
 
 /// Margin added to the colliders' AABBs, m: the BVH and the slab tests only cull, the shape casts
@@ -328,7 +332,12 @@ impl World {
     fn add_mover(&mut self, trajectory: Trajectory) -> usize {
         let p = trajectory.pose_at(0.0);
         let pose = planar_pose(p.position.x, p.position.y, 0.0, p.heading);
-        self.movers.push(Mover { trajectory, pose });
+        self.movers.push(Mover {
+            trajectory,
+            planar: p,
+            pose,
+            moved: true,
+        });
         self.movers.len() - 1
     }
 
@@ -524,9 +533,21 @@ impl World {
         let t = self.time + dt;
         for mover in &mut self.movers {
             let p = mover.trajectory.pose_at(t);
-            mover.pose = planar_pose(p.position.x, p.position.y, 0.0, p.heading);
+            // A mover that stands still (a waiting robot) keeps its pose and its colliders theirs: the
+            // same bits in give the same bits out.
+            let bits = |p: &trajectory::PlanarPose| {
+                [p.position.x, p.position.y, p.heading].map(f64::to_bits)
+            };
+            mover.moved = bits(&p) != bits(&mover.planar);
+            if mover.moved {
+                mover.planar = p;
+                mover.pose = planar_pose(p.position.x, p.position.y, 0.0, p.heading);
+            }
         }
         for m in &mut self.moving {
+            if !self.movers[m.mover].moved {
+                continue;
+            }
             m.collider
                 .set_position(self.movers[m.mover].pose * m.mover_from_shape);
             m.aabb = m.collider.compute_aabb().loosened(STATIC_AABB_MARGIN_M);
