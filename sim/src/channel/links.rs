@@ -5,6 +5,7 @@ use rand::Rng;
 use rand_distr::{Distribution, StandardNormal};
 use serde::Serialize;
 
+use super::index_hasher::BuildIndexHasher;
 use super::materials::MaterialId;
 use super::twr::{self, DeviceClock, SPEED_OF_LIGHT, TwrScheme, TwrTiming};
 use crate::scenario::channel::ChannelParams;
@@ -235,7 +236,7 @@ pub struct Channel {
     geometric: Vec<(f64, u32, Point3<f64>)>,
     /// Per anchor, per reflector: what blocked the legs (anchor side, tag side) of its reflection at
     /// the last exchange (a cache: see [`World::blocked_remembering`]).
-    blockers: Vec<std::collections::HashMap<u32, [Blocker; 2]>>,
+    blockers: Vec<std::collections::HashMap<u32, [Blocker; 2], BuildIndexHasher>>,
     /// Per anchor, what blocked the direct path at the last exchange (a cache, as `blockers`).
     direct_blockers: Vec<Blocker>,
     /// True when `crossings` were not traced for the current exchange (its direct path was known to be

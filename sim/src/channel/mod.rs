@@ -16,6 +16,7 @@
 
 pub mod antenna;
 pub mod body;
+mod index_hasher;
 pub mod link_budget;
 mod links;
 pub mod materials;
