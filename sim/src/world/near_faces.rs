@@ -22,10 +22,11 @@ use parry3d_f64::partitioning::Bvh;
 
 use super::Reflector;
 
-/// How much wider the remembered ellipsoid is than the exact one, m (in |AP| + |PT|). A tag walking
-/// at 1–2 m/s moves 0.1–0.2 m between exchanges of one anchor, so the faces serve about five of them;
-/// the wider ellipsoid holds about a tenth more faces.
-const SLACK_M: f64 = 1.0;
+/// How much wider the remembered ellipsoid is than the exact one, m (in |AP| + |PT|), and how far
+/// behind a face an end may be for the face to be remembered. A tag walking at 1–2 m/s moves 0.1–0.2 m
+/// between exchanges of one anchor, so the faces serve ten to twenty of them. In the warehouse 2 m
+/// costs least: 1 m collects twice as often, 3 m keeps too many faces to test at each exchange.
+const SLACK_M: f64 = 2.0;
 
 /// Movement of the ends between two exchanges (δa + δt, m) above which remembering is not worth it:
 /// the wider set would rarely serve a second exchange, so the exact set is collected instead.
