@@ -566,12 +566,13 @@ impl Channel {
             // Either blocked leg rejects the candidate; the leg remembered as blocked goes first, as a
             // free leg's test has to search everything.
             let tag_first = at_anchor.is_empty() && !at_tag.is_empty();
-            let mut anchor_leg = || world.blocked_remembering(a, &near_a, at_anchor);
-            let blocked = if tag_first {
-                world.blocked_remembering(&near_t, t, at_tag) || anchor_leg()
-            } else {
-                anchor_leg() || world.blocked_remembering(&near_t, t, at_tag)
-            };
+            let mut legs = [(a, &near_a, at_anchor), (&near_t, t, at_tag)];
+            if tag_first {
+                legs.swap(0, 1);
+            }
+            let blocked = legs
+                .iter_mut()
+                .any(|(from, to, blocker)| world.blocked_remembering(from, to, blocker));
             if blocked {
                 continue;
             }

@@ -294,7 +294,7 @@ mod tests {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
         let mut outside = 0;
         for k in 0..4000 {
-            let mut point = |rng: &mut rand_chacha::ChaCha8Rng, r: f64| {
+            let point = |rng: &mut rand_chacha::ChaCha8Rng, r: f64| {
                 Point3::new(
                     rng.random_range(-r..r),
                     rng.random_range(-r..r),
