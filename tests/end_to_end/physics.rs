@@ -242,6 +242,46 @@ fn reflectors_near_a_link_are_the_exact_set_whether_or_not_remembered() {
     );
 }
 
+/// What blocked a leg is a cache: along walks through the warehouse racks (small steps, where it is
+/// reused) and across jumps, the remembering test answers as the plain one, and a remembered blocker
+/// the trace would cross is one the trace lists as opaque.
+#[test]
+fn a_remembered_blocker_changes_no_answer() {
+    let s = Scenario::load(&repo().join("worlds/warehouse.toml")).unwrap();
+    let world = World::build(&s).unwrap();
+    let mut blockers = [uwb_sim::world::Blocker::default(); 3];
+    let (mut answers, mut witnessed) = ([0usize; 2], 0);
+    let mut crossings = Vec::new();
+    for k in 0..600 {
+        // from aisle 1 across rack row 2 into aisle 2, at three heights; a jump every 150 steps
+        let x = -2.0 + 0.03 * (k % 150) as f64 + 4.0 * (k / 150) as f64;
+        let from = Point3::new(-3.3, 2.8, 0.6);
+        for (i, z) in [0.3, 1.0, 2.5].into_iter().enumerate() {
+            let to = Point3::new(x, 6.7 - 0.002 * k as f64, z);
+            let fresh = world.blocked(&from, &to);
+            assert_eq!(
+                world.blocked_remembering(&from, &to, &mut blockers[i]),
+                fresh,
+                "step {k}, height {z}"
+            );
+            answers[fresh as usize] += 1;
+            if world.trace_crosses(&from, &to, &blockers[i]) {
+                witnessed += 1;
+                world.trace(&from, &to, &mut crossings);
+                assert!(crossings.iter().any(|c| {
+                    let info = &world.objects()[c.object as usize];
+                    !info.kind.is_human() && world.material(info.material).opaque
+                }));
+            }
+        }
+    }
+    // Both answers, and many remembered blockers, were exercised.
+    assert!(
+        answers[0] > 50 && answers[1] > 500 && witnessed > 500,
+        "{answers:?} {witnessed}"
+    );
+}
+
 #[test]
 fn a_scatter_places_count_boxes_inside_its_region_from_its_seed() {
     let world = |seed: u64| {
