@@ -8,6 +8,7 @@
 //! pipeline step only moved these colliders and refitted the BVH for them, at ten times the cost of
 //! the link it served.
 
+mod blocker;
 pub mod gltf_mesh;
 mod near_faces;
 mod ray_slab;
@@ -20,6 +21,7 @@ use std::path::Path;
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 use rapier3d_f64::prelude::*;
 
+pub use blocker::Blocker;
 pub use reflectors::Reflector;
 pub use shapes::{ColliderView, ShapeView};
 use trajectory::{PathError, Trajectory};
@@ -131,12 +133,16 @@ pub enum WorldError {
 #[derive(Debug, Clone)]
 struct Mover {
     trajectory: Trajectory,
+    /// Its trajectory's pose at the current time.
+    planar: trajectory::PlanarPose,
     /// world_from_mover at the current time.
     pose: Pose,
+    /// False if the last step left it where it was (its colliders then keep their poses).
+    moved: bool,
 }
 
-/// Margin added to the static colliders' AABBs, m: the BVH only culls, the shape casts decide, so a
-/// box a hair too large costs nothing and one a hair too tight could lose a grazing hit.
+/// Margin added to the colliders' AABBs, m: the BVH and the slab tests only cull, the shape casts
+/// decide, so a box a hair too large costs nothing and one a hair too tight could lose a grazing hit.
 const STATIC_AABB_MARGIN_M: f64 = 1e-3;
 
 /// Index into [`World::movers`] of the robot; the person is next, then the pedestrians in order.
@@ -153,6 +159,10 @@ struct MovingCollider {
     mover: usize,
     mover_from_shape: Pose,
     collider: Collider,
+    /// The collider's AABB at its current pose, grown by [`STATIC_AABB_MARGIN_M`]: a ray that misses
+    /// it misses the shape, so most casts are settled by one slab test (bodies and the chassis are
+    /// small beside the links).
+    aabb: Aabb,
 }
 
 /// The rapier scene and what uwbsim knows about its colliders.
@@ -322,7 +332,12 @@ impl World {
     fn add_mover(&mut self, trajectory: Trajectory) -> usize {
         let p = trajectory.pose_at(0.0);
         let pose = planar_pose(p.position.x, p.position.y, 0.0, p.heading);
-        self.movers.push(Mover { trajectory, pose });
+        self.movers.push(Mover {
+            trajectory,
+            planar: p,
+            pose,
+            moved: true,
+        });
         self.movers.len() - 1
     }
 
@@ -335,6 +350,7 @@ impl World {
         self.moving.push(MovingCollider {
             mover,
             mover_from_shape,
+            aabb: collider.compute_aabb().loosened(STATIC_AABB_MARGIN_M),
             collider,
         });
     }
@@ -517,11 +533,24 @@ impl World {
         let t = self.time + dt;
         for mover in &mut self.movers {
             let p = mover.trajectory.pose_at(t);
-            mover.pose = planar_pose(p.position.x, p.position.y, 0.0, p.heading);
+            // A mover that stands still (a waiting robot) keeps its pose and its colliders theirs: the
+            // same bits in give the same bits out.
+            let bits = |p: &trajectory::PlanarPose| {
+                [p.position.x, p.position.y, p.heading].map(f64::to_bits)
+            };
+            mover.moved = bits(&p) != bits(&mover.planar);
+            if mover.moved {
+                mover.planar = p;
+                mover.pose = planar_pose(p.position.x, p.position.y, 0.0, p.heading);
+            }
         }
         for m in &mut self.moving {
+            if !self.movers[m.mover].moved {
+                continue;
+            }
             m.collider
                 .set_position(self.movers[m.mover].pose * m.mover_from_shape);
+            m.aabb = m.collider.compute_aabb().loosened(STATIC_AABB_MARGIN_M);
         }
     }
 
@@ -573,7 +602,8 @@ impl World {
 
     /// The reflectors that can carry a first-order reflection from `a` to `t` with at most `max_excess_m`
     /// of extra path: the floor, and the faces whose bounds can hold a point P with |AP| + |PT| ≤ L + e
-    /// (inside the ellipsoid with foci `a`, `t`). The reflector BVH is walked with that test on every
+    /// (inside the ellipsoid with foci `a`, `t`) and that face both ends ([`Reflector::faces`]: the
+    /// others have no reflection point). The reflector BVH is walked with that test on every
     /// node (|A − box| + |T − box| ≤ L + e bounds |AP| + |PT| from below for any P in the box), so whole
     /// subtrees off the ellipsoid are skipped and the cost grows with the faces nearby, not with the
     /// world. `out` is cleared first.
@@ -591,7 +621,12 @@ impl World {
         let reachable = |node: &parry3d_f64::partitioning::BvhNode| {
             near_faces::reaches(&node.aabb(), av, tv, budget)
         };
-        out.extend(self.reflector_bvh.leaves(reachable).map(|i| i + 1));
+        out.extend(
+            self.reflector_bvh
+                .leaves(reachable)
+                .map(|i| i + 1)
+                .filter(|&i| self.reflectors[i as usize].faces(a, t, 0.0)),
+        );
     }
 
     /// [`World::reflectors_near`] for the exchanges of one link, `link` (any small index the caller
@@ -618,6 +653,7 @@ impl World {
         links[link].find(
             &self.reflector_bvh,
             &self.reflector_boxes,
+            &self.reflectors[1..],
             a,
             t,
             budget,
@@ -625,66 +661,24 @@ impl World {
         );
     }
 
-    /// True if the segment `from → to` meets an opaque collider (not a person: bodies are crept
-    /// around). One best-first ray cast that stops at the first such hit: much cheaper than
-    /// [`World::trace`] when most candidate paths are blocked, as reflections in a warehouse are.
-    pub fn blocked(&self, from: &Point3<f64>, to: &Point3<f64>) -> bool {
+    /// True if [`World::trace`] of `from → to` would report a crossing of a person (the followed
+    /// person or a pedestrian): each body collider tested as `trace` tests it.
+    pub fn trace_crosses_a_person(&self, from: &Point3<f64>, to: &Point3<f64>) -> bool {
         let delta = to - from;
         let length = delta.norm();
         if !(length > 1e-12) {
             return false;
         }
-        let ray = Ray::new(vector(from.coords), vector(delta / length));
-        let opaque = |c: &Collider| {
-            let info = &self.objects[c.user_data as usize];
-            !info.kind.is_human() && self.materials.get(info.material).opaque
-        };
-        // A hit counts when it is before the end, as rapier's query pipeline counts it.
-        let hits = |c: &Collider| {
-            if let Some(mesh) = c.shape().as_trimesh() {
-                mesh_blocks(mesh, c.position(), &ray, length)
-            } else {
-                c.shape()
-                    .cast_ray(c.position(), &ray, length, true)
-                    .is_some_and(|toi| toi < length)
-            }
-        };
-        if self
-            .moving
-            .iter()
-            .any(|m| opaque(&m.collider) && hits(&m.collider))
-        {
-            return true;
-        }
-        let slab = RaySlab::new(&ray, length);
-        let mut meshes = [None; 8];
-        let mut more_meshes = Vec::new();
-        let mut count = 0;
-        for leaf in self.static_bvh.leaves(|node| slab.hits(&node.aabb())) {
-            let Some(c) = self
-                .statics
-                .get(leaf as usize)
-                .and_then(|h| self.colliders.get(*h))
-            else {
-                continue;
-            };
-            if !opaque(c) {
-                continue;
-            }
-            // Convex colliders first: one cast each, where a mesh walks its triangles (racks hold
-            // their goods, so a leg through a rack usually meets a goods box anyway).
-            if c.shape().as_trimesh().is_none() {
-                if hits(c) {
-                    return true;
-                }
-            } else if let Some(slot) = meshes.get_mut(count) {
-                *slot = Some(c);
-                count += 1;
-            } else {
-                more_meshes.push(c);
-            }
-        }
-        meshes.iter().flatten().chain(&more_meshes).any(|c| hits(c))
+        let forward = Ray::new(vector(from.coords), vector(delta / length));
+        let slab = RaySlab::new(&forward, length);
+        self.moving.iter().any(|m| {
+            let c = &m.collider;
+            self.objects[c.user_data as usize].kind.is_human()
+                && slab.hits(&m.aabb)
+                && c.shape()
+                    .cast_ray_and_get_normal(c.position(), &forward, length, true)
+                    .is_some()
+        })
     }
 
     /// Every collider the segment `from → to` passes through, with entry and exit distances, sorted by
@@ -705,7 +699,12 @@ impl World {
             .leaves(|node| slab.hits(&node.aabb()))
             .filter_map(|leaf| self.colliders.get(*self.statics.get(leaf as usize)?));
         // Each collider is tested as rapier's query pipeline (`intersect_ray`) tests those it reaches.
-        for collider in statics.chain(self.moving.iter().map(|m| &m.collider)) {
+        let moving = self
+            .moving
+            .iter()
+            .filter(|m| slab.hits(&m.aabb))
+            .map(|m| &m.collider);
+        for collider in statics.chain(moving) {
             let object = collider.user_data as ObjectId;
             let shape = collider.shape();
             if let Some(mesh) = shape.as_trimesh() {
@@ -810,22 +809,6 @@ impl Hits {
             &mut self.spilled
         }
     }
-}
-
-/// True if the segment `ray` (unit direction) up to `length` meets a triangle of `mesh` placed by
-/// `pose` before its end: what `cast_ray(..).is_some()` answers, without the best-first search for
-/// the nearest hit (any hit will do).
-fn mesh_blocks(mesh: &TriMesh, pose: &Pose, ray: &Ray, length: f64) -> bool {
-    use parry3d_f64::query::RayCast;
-    let local = ray.inverse_transform_by(pose);
-    let slab = RaySlab::new(&local, length);
-    mesh.bvh()
-        .leaves(|node| slab.hits(&node.aabb()))
-        .any(|leaf| {
-            mesh.triangle(leaf)
-                .cast_local_ray(&local, length, true)
-                .is_some_and(|toi| toi < length)
-        })
 }
 
 fn trajectory_of(

@@ -18,6 +18,23 @@ pub const MIN_REFLECTOR_AREA_M2: f64 = 0.05;
 /// not reflect a first path either, m: about the Fresnel-zone radius √(λ·d/4) for a metre's leg.
 pub const MIN_REFLECTOR_WIDTH_M: f64 = 0.1;
 
+/// How far in front of a face both ends of a path must be for the face to reflect it, m. Normals
+/// point out of their solid (box faces by construction, mesh triangles by their winding); behind a face
+/// is inside its solid, where no reflected first path starts, and an end on the plane makes no
+/// reflection.
+pub const MIN_HEIGHT_M: f64 = 1e-9;
+
+/// How far outside a polygon's bounds a point may be and still be tested edge by edge, m.
+///
+/// A point further out than this is off the face, and [`Reflector::contains`] would say so: every
+/// polygon reflector is convex with edges and widths of at least [`MIN_REFLECTOR_WIDTH_M`] (a
+/// triangle's shortest edge is at least its height over the longest), so a point outside it by more
+/// than this margin lies outside some edge by at least margin · sin(α/2) (α its smallest angle: above
+/// 1e-4 rad even for a kilometre-long face) and inside another by at least a width. `contains` then
+/// sees two sides of opposite signs, each orders of magnitude above the 1e-12 below which it ignores a
+/// side, and above its rounding.
+const BOUNDS_MARGIN_M: f64 = 1e-3;
+
 /// The shape of a reflecting face.
 
 #[derive(Debug, Clone, PartialEq)]
@@ -39,6 +56,12 @@ pub struct Reflector {
     pub face: Face,
     /// The object the face belongs to (its material reflects); `None` for the floor (concrete).
     pub object: Option<ObjectId>,
+    /// For a polygon, its edges in order: `(v0, v1 − v0)` for each edge v0 → v1, the last closing the
+    /// polygon. Kept so that [`Reflector::contains`] subtracts nothing that is known before the query
+    /// (the same differences, so the same bits).
+    edges: Vec<(Point3<f64>, Vector3<f64>)>,
+    /// For a polygon, its axis-aligned bounds grown by [`BOUNDS_MARGIN_M`] (min, max corners).
+    bounds: (Point3<f64>, Point3<f64>),
 }
 
 impl Reflector {
@@ -49,6 +72,11 @@ impl Reflector {
             normal: Vector3::z_axis(),
             face: Face::Plane,
             object: None,
+            edges: Vec::new(),
+            bounds: (
+                Point3::from(Vector3::repeat(f64::NEG_INFINITY)),
+                Point3::from(Vector3::repeat(f64::INFINITY)),
+            ),
         }
     }
 
@@ -79,15 +107,40 @@ impl Reflector {
                 }
                 let mut n = Vector3::zeros();
                 n[axis] = sign;
-                faces.push(Self {
-                    point: polygon[0],
-                    normal: Unit::new_normalize(pose.rotation * n),
-                    face: Face::Polygon(polygon),
-                    object: Some(object),
-                });
+                faces.push(Self::polygon(
+                    polygon,
+                    Unit::new_normalize(pose.rotation * n),
+                    object,
+                ));
             }
         }
         faces
+    }
+
+    /// A convex polygon face of `object` (vertices in order, at least one) with this normal.
+    fn polygon(vertices: Vec<Point3<f64>>, normal: Unit<Vector3<f64>>, object: ObjectId) -> Self {
+        let closing = vertices.last().zip(vertices.first());
+        let edges = vertices
+            .windows(2)
+            .map(|w| (w[0], w[1]))
+            .chain(closing.map(|(l, f)| (*l, *f)))
+            .map(|(v0, v1)| (v0, v1 - v0))
+            .collect();
+        let margin = Vector3::repeat(BOUNDS_MARGIN_M);
+        let lo = vertices
+            .iter()
+            .fold(Vector3::repeat(f64::INFINITY), |m, v| m.inf(&v.coords));
+        let hi = vertices
+            .iter()
+            .fold(Vector3::repeat(f64::NEG_INFINITY), |m, v| m.sup(&v.coords));
+        Self {
+            bounds: (Point3::from(lo - margin), Point3::from(hi + margin)),
+            point: vertices[0],
+            normal,
+            face: Face::Polygon(vertices),
+            object: Some(object),
+            edges,
+        }
     }
 
     /// One reflector per mesh triangle of at least [`MIN_REFLECTOR_AREA_M2`].
@@ -105,12 +158,7 @@ impl Reflector {
                 let area = n.norm() / 2.0;
                 let longest = (b - a).norm().max((c - b).norm()).max((a - c).norm());
                 (area >= MIN_REFLECTOR_AREA_M2 && 2.0 * area / longest >= MIN_REFLECTOR_WIDTH_M)
-                    .then(|| Self {
-                        point: a,
-                        normal: Unit::new_normalize(n),
-                        face: Face::Polygon(vec![a, b, c]),
-                        object: Some(object),
-                    })
+                    .then(|| Self::polygon(vec![a, b, c], Unit::new_normalize(n), object))
             })
             .collect()
     }
@@ -136,6 +184,21 @@ impl Reflector {
         }
     }
 
+    /// Signed height of `p` above the face's plane, m (positive in front).
+    #[inline]
+    pub fn height_of(&self, p: &Point3<f64>) -> f64 {
+        (p - self.point).dot(&self.normal)
+    }
+
+    /// True if both `a` and `t` are more than [`MIN_HEIGHT_M`] − `margin_m` in front of the plane:
+    /// with `margin_m` = 0, the condition for a reflection point to exist (the test
+    /// [`Reflector::reflection_point_within`] makes, bit for bit).
+    #[inline]
+    pub fn faces(&self, a: &Point3<f64>, t: &Point3<f64>, margin_m: f64) -> bool {
+        let min = MIN_HEIGHT_M - margin_m;
+        self.height_of(a) > min && self.height_of(t) > min
+    }
+
     /// The first-order reflection point of the path `a → t` on this face, if it exists.
     pub fn reflection_point(&self, a: &Point3<f64>, t: &Point3<f64>) -> Option<Point3<f64>> {
         self.reflection_point_within(a, t, f64::INFINITY)
@@ -151,12 +214,8 @@ impl Reflector {
         max_length_m: f64,
     ) -> Option<Point3<f64>> {
         let n = self.normal.into_inner();
-        let da = (a - self.point).dot(&n);
-        let dt = (t - self.point).dot(&n);
-        // Both ends in front of the face (normals point out of their solid: box faces by construction,
-        // mesh triangles by their winding), off the plane. Behind a face is inside its solid, where no
-        // reflected first path starts.
-        if !(da > 1e-9 && dt > 1e-9) {
+        let (da, dt) = (self.height_of(a), self.height_of(t));
+        if !(da > MIN_HEIGHT_M && dt > MIN_HEIGHT_M) {
             return None;
         }
         if (t - a).norm_squared() + 4.0 * da * dt > max_length_m * max_length_m {
@@ -167,25 +226,21 @@ impl Reflector {
         // The segment a → image crosses the plane at fraction s = da / (da + dt).
         let s = da / (da + dt);
         let p = a + (image - a) * s;
-        self.contains(&p).then_some(p)
+        // Most specular points miss the face by far: six comparisons settle them (see BOUNDS_MARGIN_M).
+        let (lo, hi) = &self.bounds;
+        let within = (0..3).all(|i| lo[i] <= p[i] && p[i] <= hi[i]);
+        (within && self.contains(&p)).then_some(p)
     }
 
     /// True if `p` (on the plane) lies on the face.
     fn contains(&self, p: &Point3<f64>) -> bool {
         match &self.face {
             Face::Plane => true,
-            Face::Polygon(vertices) => {
+            Face::Polygon(_) => {
                 let n = self.normal.into_inner();
                 let mut sign = 0.0;
-                // Each edge v0 → v1, the last closing the polygon (no `%` in the loop: an integer
-                // division per edge was a good part of the test's time).
-                let closing = vertices.last().zip(vertices.first());
-                let edges = vertices
-                    .windows(2)
-                    .map(|w| (w[0], w[1]))
-                    .chain(closing.map(|(l, f)| (*l, *f)));
-                for (v0, v1) in edges {
-                    let side = (v1 - v0).cross(&(p - v0)).dot(&n);
+                for (v0, edge) in &self.edges {
+                    let side = edge.cross(&(p - v0)).dot(&n);
                     if side.abs() < 1e-12 {
                         continue;
                     }
@@ -229,6 +284,55 @@ mod tests {
                 .reflection_point_within(&a, &t, 5.001)
                 .is_some()
         );
+    }
+
+    /// The bounds test only ever rejects points `contains` rejects too: random triangles and boxes
+    /// of the sizes that reflect, random points of their planes near and far.
+    #[test]
+    fn points_outside_the_bounds_are_off_the_face() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        let mut outside = 0;
+        for k in 0..4000 {
+            let point = |rng: &mut rand_chacha::ChaCha8Rng, r: f64| {
+                Point3::new(
+                    rng.random_range(-r..r),
+                    rng.random_range(-r..r),
+                    rng.random_range(-r..r),
+                )
+            };
+            let faces = if k % 2 == 0 {
+                let v = [
+                    point(&mut rng, 5.0),
+                    point(&mut rng, 5.0),
+                    point(&mut rng, 5.0),
+                ];
+                Reflector::mesh_faces(&v, &[[0, 1, 2]], 0)
+            } else {
+                let half = Vector3::new(
+                    rng.random_range(0.05..3.0),
+                    rng.random_range(0.05..3.0),
+                    rng.random_range(0.05..3.0),
+                );
+                let pose = Isometry3::new(point(&mut rng, 5.0).coords, point(&mut rng, 3.0).coords);
+                Reflector::box_faces(&pose, &half, 0)
+            };
+            for face in &faces {
+                for _ in 0..20 {
+                    // A point of the plane: near the face's edges at first, then anywhere.
+                    let scale = [1e-5, 1e-3, 0.1, 10.0][rng.random_range(0..4)];
+                    let q = face.point + (point(&mut rng, 1.0) - Point3::origin()) * scale * 10.0;
+                    let n = face.normal.into_inner();
+                    let p = q - n * (q - face.point).dot(&n);
+                    let (lo, hi) = &face.bounds;
+                    if !(0..3).all(|i| lo[i] <= p[i] && p[i] <= hi[i]) {
+                        outside += 1;
+                        assert!(!face.contains(&p), "{face:?} {p:?}");
+                    }
+                }
+            }
+        }
+        assert!(outside > 10_000, "{outside}");
     }
 
     #[test]
