@@ -282,6 +282,36 @@ fn a_remembered_blocker_changes_no_answer() {
     );
 }
 
+/// The trace that also answers the blocked test (for legs that were free) lists what the plain trace
+/// lists and answers as the plain test, on legs through and between the warehouse racks.
+#[test]
+fn a_trace_that_answers_blocked_agrees_with_trace_and_blocked() {
+    let s = Scenario::load(&repo().join("worlds/warehouse.toml")).unwrap();
+    let world = World::build(&s).unwrap();
+    let mut blocker = uwb_sim::world::Blocker::default();
+    let (mut plain, mut probed) = (Vec::new(), Vec::new());
+    let mut answers = [0usize; 2];
+    for k in 0..600 {
+        let x = -2.0 + 0.03 * (k % 150) as f64 + 4.0 * (k / 150) as f64;
+        let from = Point3::new(-3.3, 2.8 + 0.004 * k as f64, 0.6);
+        for z in [0.3, 1.0, 2.5] {
+            let to = Point3::new(x, 6.7 - 0.002 * k as f64, z);
+            let fresh = world.blocked(&from, &to);
+            assert_eq!(
+                world.trace_blocked(&from, &to, &mut probed, &mut blocker),
+                fresh,
+                "step {k}, height {z}"
+            );
+            // What it remembers is a blocker the first-hit test accepts.
+            assert_eq!(blocker.is_empty(), !fresh);
+            world.trace(&from, &to, &mut plain);
+            assert_eq!(plain, probed, "step {k}, height {z}");
+            answers[fresh as usize] += 1;
+        }
+    }
+    assert!(answers[0] > 50 && answers[1] > 500, "{answers:?}");
+}
+
 #[test]
 fn a_scatter_places_count_boxes_inside_its_region_from_its_seed() {
     let world = |seed: u64| {

@@ -232,6 +232,8 @@ pub struct Channel {
     timing: TwrTiming,
     crossings: Vec<Crossing>,
     leg: Vec<Crossing>,
+    /// The tag-side leg's crossings (`leg` holds the anchor side's).
+    other_leg: Vec<Crossing>,
     near: Vec<u32>,
     geometric: Vec<(f64, u32, Point3<f64>)>,
     /// Per anchor, per reflector: what blocked the legs (anchor side, tag side) of its reflection at
@@ -263,6 +265,7 @@ impl Channel {
             timing,
             crossings: Vec::new(),
             leg: Vec::new(),
+            other_leg: Vec::new(),
             near: Vec::new(),
             geometric: Vec::new(),
             blockers: Vec::new(),
@@ -530,6 +533,7 @@ impl Channel {
         // Legs stop this short of the face, so the reflecting object itself is not "crossed".
         const FACE_CLEARANCE_M: f64 = 1e-3;
         let mut leg = std::mem::take(&mut self.leg);
+        let mut other_leg = std::mem::take(&mut self.other_leg);
         let mut near = std::mem::take(&mut self.near);
         let mut geometric = std::mem::take(&mut self.geometric);
         world.reflectors_near_link(anchor, a, t, self.params.max_reflection_excess_m, &mut near);
@@ -560,29 +564,43 @@ impl Channel {
             let (ua, ut) = ((p - a) / la, (t - p) / lt);
             let near_a = p - ua * FACE_CLEARANCE_M;
             let near_t = p + ut * FACE_CLEARANCE_M;
-            // Most candidates are blocked: reject those with one cheap first-hit cast per leg before
-            // tracing everything they cross.
+            // Most candidates are blocked. A leg remembered as blocked is tested first with a
+            // first-hit search from its blocker (most stay blocked); a leg that was free is traced
+            // at once, the trace answering the blocked test from the same walk (a free leg's search
+            // walks everything the trace walks).
             let [at_anchor, at_tag] = blockers.entry(index).or_default();
-            // Either blocked leg rejects the candidate; the leg remembered as blocked goes first, as a
-            // free leg's test has to search everything.
-            let tag_first = at_anchor.is_empty() && !at_tag.is_empty();
+            let searched = [!at_anchor.is_empty(), !at_tag.is_empty()];
             let mut legs = [(a, &near_a, at_anchor), (&near_t, t, at_tag)];
-            if tag_first {
-                legs.swap(0, 1);
-            }
             let blocked = legs
                 .iter_mut()
-                .any(|(from, to, blocker)| world.blocked_remembering(from, to, blocker));
+                .zip(searched)
+                .any(|((from, to, blocker), searched)| {
+                    searched && world.blocked_remembering(from, to, blocker)
+                });
             if blocked {
                 continue;
             }
-
-            world.trace(a, &near_a, &mut leg);
+            // Both legs are traced before either draws its effects: a candidate with a blocked leg
+            // draws nothing, as when the blocked test alone rejected it.
+            let mut blocked = false;
+            for (((from, to, blocker), searched), out) in
+                legs.iter_mut().zip(searched).zip([&mut leg, &mut other_leg])
+            {
+                if searched {
+                    world.trace(from, to, out);
+                } else if world.trace_blocked(from, to, out, blocker) {
+                    blocked = true;
+                    break;
+                }
+            }
+            if blocked {
+                continue;
+            }
             let Some(first) = path_effects(world, &self.params, &leg, a, &near_a, rng) else {
                 continue;
             };
-            world.trace(&near_t, t, &mut leg);
-            let Some(second) = path_effects(world, &self.params, &leg, &near_t, t, rng) else {
+            let Some(second) = path_effects(world, &self.params, &other_leg, &near_t, t, rng)
+            else {
                 continue;
             };
             let reflection_loss = match reflector.object {
@@ -605,6 +623,7 @@ impl Channel {
             });
         }
         self.leg = leg;
+        self.other_leg = other_leg;
         self.near = near;
         self.geometric = geometric;
     }

@@ -30,7 +30,7 @@ impl Blocker {
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum Found {
+pub(super) enum Found {
     /// `World::moving[i]`.
     Moving(usize),
     /// A convex static collider: its leaf in the static BVH.
@@ -70,6 +70,22 @@ impl World {
         }
         blocker.0 = self.find_blocker(&ray, &slab, length);
         blocker.0.is_some()
+    }
+
+    /// [`World::trace`] of `from → to` into `out`, and [`World::blocked`]'s answer for it, from one walk
+    /// of the BVHs (`blocker` is set to what blocks it, or nothing). For a leg that was free last time:
+    /// `blocked` would search everything and the trace would then walk it all again.
+    pub fn trace_blocked(
+        &self,
+        from: &Point3<f64>,
+        to: &Point3<f64>,
+        out: &mut Vec<super::Crossing>,
+        blocker: &mut Blocker,
+    ) -> bool {
+        let mut found = None;
+        self.trace_probing(from, to, out, Some(&mut found));
+        blocker.0 = found;
+        found.is_some()
     }
 
     /// Makes `blocker` remember an opaque collider that cuts `from → to`, or nothing if none does.
@@ -139,7 +155,7 @@ impl World {
             .is_some_and(|node| slab.hits(&node.aabb()))
     }
 
-    fn opaque(&self, c: &Collider) -> bool {
+    pub(super) fn opaque(&self, c: &Collider) -> bool {
         let info = &self.objects[c.user_data as usize];
         !info.kind.is_human() && self.materials.get(info.material).opaque
     }
@@ -222,7 +238,7 @@ impl World {
 }
 
 /// True if `c` is hit before the end of the segment (as rapier's query pipeline counts a hit).
-fn hits(c: &Collider, ray: &Ray, length: f64) -> bool {
+pub(super) fn hits(c: &Collider, ray: &Ray, length: f64) -> bool {
     if let Some(mesh) = c.shape().as_trimesh() {
         mesh_blocker(mesh, c.position(), ray, length).is_some()
     } else {

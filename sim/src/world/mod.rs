@@ -684,6 +684,20 @@ impl World {
     /// Every collider the segment `from → to` passes through, with entry and exit distances, sorted by
     /// entry. `out` is cleared first. Ends inside a collider count from (or to) the end point.
     pub fn trace(&self, from: &Point3<f64>, to: &Point3<f64>, out: &mut Vec<Crossing>) {
+        self.trace_probing(from, to, out, None);
+    }
+
+    /// [`World::trace`]; with `blocker`, also sets it to an opaque collider that
+    /// [`World::blocked`] would find to cut the segment (or leaves it `None`), tested as `blocked`
+    /// tests it on the colliders and triangles the trace reaches. `blocked` reaches the same ones: it
+    /// walks the same BVHs with the same slabs.
+    fn trace_probing(
+        &self,
+        from: &Point3<f64>,
+        to: &Point3<f64>,
+        out: &mut Vec<Crossing>,
+        mut blocker: Option<&mut Option<blocker::Found>>,
+    ) {
         out.clear();
         let delta = to - from;
         let length = delta.norm();
@@ -697,21 +711,55 @@ impl World {
         let statics = self
             .static_bvh
             .leaves(|node| slab.hits(&node.aabb()))
-            .filter_map(|leaf| self.colliders.get(*self.statics.get(leaf as usize)?));
+            .filter_map(|leaf| {
+                let c = self.colliders.get(*self.statics.get(leaf as usize)?)?;
+                Some((blocker::Found::Convex(leaf), c))
+            });
         // Each collider is tested as rapier's query pipeline (`intersect_ray`) tests those it reaches.
         let moving = self
             .moving
             .iter()
-            .filter(|m| slab.hits(&m.aabb))
-            .map(|m| &m.collider);
-        for collider in statics.chain(moving) {
+            .enumerate()
+            .filter(|(_, m)| slab.hits(&m.aabb))
+            .map(|(i, m)| (blocker::Found::Moving(i), &m.collider));
+        for (at, collider) in statics.chain(moving) {
             let object = collider.user_data as ObjectId;
             let shape = collider.shape();
+            // Only an unanswered probe of an opaque collider looks for a blocker.
+            let probe = blocker
+                .as_deref_mut()
+                .filter(|found| found.is_none() && self.opaque(collider));
             if let Some(mesh) = shape.as_trimesh() {
                 // Its crossings come from every triangle hit, so the nearest hit alone (the query
                 // pipeline's first test) would only be found twice.
-                trimesh_crossings(mesh, collider.position(), &forward, length, object, out);
-            } else if let Some(hit) =
+                let probe = match (at, probe) {
+                    (blocker::Found::Convex(leaf), Some(found)) => Some((leaf, found)),
+                    (_, Some(found)) => {
+                        // Moving colliders are convex; a moving mesh would be probed on its own.
+                        if blocker::hits(collider, &forward, length) {
+                            *found = Some(at);
+                        }
+                        None
+                    }
+                    (_, None) => None,
+                };
+                trimesh_crossings(
+                    mesh,
+                    collider.position(),
+                    &forward,
+                    length,
+                    object,
+                    out,
+                    probe,
+                );
+                continue;
+            }
+            if let Some(found) = probe
+                && blocker::hits(collider, &forward, length)
+            {
+                *found = Some(at);
+            }
+            if let Some(hit) =
                 shape.cast_ray_and_get_normal(collider.position(), &forward, length, true)
             {
                 // Convex shapes: one entry (toi from the start), one exit (toi from the end, backwards).
@@ -742,6 +790,7 @@ fn trimesh_crossings(
     length: f64,
     object: ObjectId,
     out: &mut Vec<Crossing>,
+    mut blocker: Option<(u32, &mut Option<blocker::Found>)>,
 ) {
     use parry3d_f64::query::RayCast;
     // One traversal of the mesh's own BVH collects every triangle the segment meets.
@@ -749,8 +798,16 @@ fn trimesh_crossings(
     let slab = RaySlab::new(&local, length);
     let mut hits = Hits::default();
     for leaf in mesh.bvh().leaves(|node| slab.hits(&node.aabb())) {
+        // `blocked` casts the same triangle as solid, which a 3-D triangle ignores (parry's
+        // `cast_local_ray_and_get_normal` for `Triangle`), and counts hits before the end.
         if let Some(toi) = mesh.triangle(leaf).cast_local_ray(&local, length, false) {
             hits.push(toi);
+            if let Some((mesh_leaf, found)) = blocker.as_mut()
+                && found.is_none()
+                && toi < length
+            {
+                **found = Some(blocker::Found::Triangle(*mesh_leaf, leaf));
+            }
         }
     }
     let hits = hits.as_mut_slice();
