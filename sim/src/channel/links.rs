@@ -583,8 +583,10 @@ impl Channel {
             // Both legs are traced before either draws its effects: a candidate with a blocked leg
             // draws nothing, as when the blocked test alone rejected it.
             let mut blocked = false;
-            for (((from, to, blocker), searched), out) in
-                legs.iter_mut().zip(searched).zip([&mut leg, &mut other_leg])
+            for (((from, to, blocker), searched), out) in legs
+                .iter_mut()
+                .zip(searched)
+                .zip([&mut leg, &mut other_leg])
             {
                 if searched {
                     world.trace(from, to, out);
