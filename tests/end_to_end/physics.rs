@@ -282,8 +282,9 @@ fn a_remembered_blocker_changes_no_answer() {
     );
 }
 
-/// The trace that also answers the blocked test (for legs that were free) lists what the plain trace
-/// lists and answers as the plain test, on legs through and between the warehouse racks.
+/// The trace that also answers the blocked test (for legs that were free) answers as the plain test,
+/// and lists what the plain trace lists when the leg is free, on legs through and between the
+/// warehouse racks.
 #[test]
 fn a_trace_that_answers_blocked_agrees_with_trace_and_blocked() {
     let s = Scenario::load(&repo().join("worlds/warehouse.toml")).unwrap();
@@ -304,7 +305,11 @@ fn a_trace_that_answers_blocked_agrees_with_trace_and_blocked() {
             );
             // What it remembers is a blocker the first-hit test accepts.
             assert_eq!(blocker.is_empty(), !fresh);
+            // A free leg's crossings are the trace's; a blocked one's are not wanted (none).
             world.trace(&from, &to, &mut plain);
+            if fresh {
+                plain.clear();
+            }
             assert_eq!(plain, probed, "step {k}, height {z}");
             answers[fresh as usize] += 1;
         }

@@ -73,7 +73,8 @@ impl World {
     }
 
     /// [`World::trace`] of `from → to` into `out`, and [`World::blocked`]'s answer for it, from one walk
-    /// of the BVHs (`blocker` is set to what blocks it, or nothing). For a leg that was free last time:
+    /// of the BVHs (`blocker` is set to what blocks it, or nothing). When it is blocked, the walk stops
+    /// there and `out` is left empty. For a leg that was free last time:
     /// `blocked` would search everything and the trace would then walk it all again.
     pub fn trace_blocked(
         &self,

@@ -690,7 +690,8 @@ impl World {
     /// [`World::trace`]; with `blocker`, also sets it to an opaque collider that
     /// [`World::blocked`] would find to cut the segment (or leaves it `None`), tested as `blocked`
     /// tests it on the colliders and triangles the trace reaches. `blocked` reaches the same ones: it
-    /// walks the same BVHs with the same slabs.
+    /// walks the same BVHs with the same slabs. Once one is found the walk stops and `out` is left
+    /// empty: a blocked segment's crossings are not wanted.
     fn trace_probing(
         &self,
         from: &Point3<f64>,
@@ -723,6 +724,11 @@ impl World {
             .filter(|(_, m)| slab.hits(&m.aabb))
             .map(|(i, m)| (blocker::Found::Moving(i), &m.collider));
         for (at, collider) in statics.chain(moving) {
+            if blocker.as_ref().is_some_and(|found| found.is_some()) {
+                // The segment is blocked: its crossings would not be used.
+                out.clear();
+                return;
+            }
             let object = collider.user_data as ObjectId;
             let shape = collider.shape();
             // Only an unanswered probe of an opaque collider looks for a blocker.
@@ -773,6 +779,10 @@ impl World {
                 });
             }
         }
+        if blocker.is_some_and(|found| found.is_some()) {
+            out.clear();
+            return;
+        }
         out.sort_by(|a, b| {
             a.entry_m
                 .total_cmp(&b.entry_m)
@@ -807,6 +817,7 @@ fn trimesh_crossings(
                 && toi < length
             {
                 **found = Some(blocker::Found::Triangle(*mesh_leaf, leaf));
+                return;
             }
         }
     }
