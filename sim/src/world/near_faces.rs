@@ -28,10 +28,6 @@ use super::Reflector;
 /// costs least: 1 m collects twice as often, 3 m keeps too many faces to test at each exchange.
 const SLACK_M: f64 = 2.0;
 
-/// Movement of the ends between two exchanges (δa + δt, m) above which remembering is not worth it:
-/// the wider set would rarely serve a second exchange, so the exact set is collected instead.
-const MAX_USEFUL_MOVE_M: f64 = SLACK_M / 4.0;
-
 /// Room left for rounding in the validity test, m.
 const ROUNDING_M: f64 = 1e-6;
 
@@ -45,8 +41,6 @@ pub(super) fn reaches(b: &Aabb, a: Vector, t: Vector, budget: f64) -> bool {
 /// What one link remembers.
 #[derive(Debug, Clone, Default)]
 pub(super) struct NearFaces {
-    /// The ends of the link's last exchange.
-    last: Option<(Point3<f64>, Point3<f64>)>,
     /// The ends and budget `faces` were collected for; `faces` is valid only if `budget_m > 0`.
     a: Point3<f64>,
     t: Point3<f64>,
@@ -70,10 +64,6 @@ impl NearFaces {
         mut keep: impl FnMut(u32),
     ) {
         let (av, tv) = (super::vector(a.coords), super::vector(t.coords));
-        let step = self
-            .last
-            .map_or(f64::INFINITY, |(la, lt)| (a - la).norm() + (t - lt).norm());
-        self.last = Some((*a, *t));
         let drift = (a - self.a).norm() + (t - self.t).norm();
         let remembered = self.budget_m > 0.0
             && budget + drift + ROUNDING_M <= self.budget_m
@@ -86,15 +76,9 @@ impl NearFaces {
         if !remembered {
             self.budget_m = 0.0;
             self.faces.clear();
-            if !(step <= MAX_USEFUL_MOVE_M) {
-                // The ends jump (or this is the link's first exchange): the exact set, not kept.
-                for i in bvh.leaves(|node| reaches(&node.aabb(), av, tv, budget)) {
-                    if facing(i, 0.0) {
-                        keep(i);
-                    }
-                }
-                return;
-            }
+            // Collected wide even when the ends jumped since the link's last reflected exchange (it
+            // was clear in between): its exchanges in the shadow of a rack come in runs, and collecting
+            // the exact set first cost more than it saved.
             let wide = budget + SLACK_M;
             self.faces.extend(
                 bvh.leaves(|node| reaches(&node.aabb(), av, tv, wide))
