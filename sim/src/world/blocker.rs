@@ -15,7 +15,7 @@ use parry3d_f64::query::RayCast;
 use rapier3d_f64::prelude::*;
 
 use super::World;
-use super::ray_slab::RaySlab;
+use super::ray_slab::{RaySlab, Segment};
 
 /// What blocked a leg when it was last tested: a cache for [`World::blocked_remembering`] (the default
 /// remembers nothing).
@@ -55,13 +55,12 @@ impl World {
         to: &Point3<f64>,
         blocker: &mut Blocker,
     ) -> bool {
-        let delta = to - from;
-        let length = delta.norm();
-        if !(length > 1e-12) {
+        let Some(Segment {
+            ray, length, slab, ..
+        }) = Segment::between(from, to)
+        else {
             return false;
-        }
-        let ray = Ray::new(super::vector(from.coords), super::vector(delta / length));
-        let slab = RaySlab::new(&ray, length);
+        };
         if blocker
             .0
             .is_some_and(|found| self.blocks(found, &ray, &slab, length))
@@ -103,13 +102,12 @@ impl World {
         let Some(found) = blocker.0 else {
             return false;
         };
-        let delta = to - from;
-        let length = delta.norm();
-        if !(length > 1e-12) {
+        let Some(Segment {
+            ray, length, slab, ..
+        }) = Segment::between(from, to)
+        else {
             return false;
-        }
-        let ray = Ray::new(super::vector(from.coords), super::vector(delta / length));
-        let slab = RaySlab::new(&ray, length);
+        };
         let convex_crossed = |c: &Collider| {
             self.opaque(c)
                 && c.shape().as_trimesh().is_none()
@@ -126,27 +124,43 @@ impl World {
                 self.reached(leaf, &slab) && self.static_at(leaf).is_some_and(convex_crossed)
             }
             Found::Triangle(leaf, triangle) => {
-                let Some(c) = self
-                    .static_at(leaf)
-                    .filter(|c| self.reached(leaf, &slab) && self.opaque(c))
-                else {
-                    return false;
-                };
-                let Some(mesh) = c.shape().as_trimesh() else {
-                    return false;
-                };
-                // As `trimesh_crossings` casts: one hit is at least one crossing.
-                let local = ray.inverse_transform_by(c.position());
-                let local_slab = RaySlab::new(&local, length);
-                mesh.bvh()
-                    .leaf_node(triangle)
-                    .is_some_and(|node| local_slab.hits(&node.aabb()))
-                    && mesh
-                        .triangle(triangle)
-                        .cast_local_ray(&local, length, false)
+                self.remembered_triangle(leaf, triangle, &ray, &slab, length, |mesh, local| {
+                    // As `trimesh_crossings` casts: one hit is at least one crossing.
+                    mesh.triangle(triangle)
+                        .cast_local_ray(local, length, false)
                         .is_some()
+                })
             }
         }
+    }
+
+    /// For a remembered triangle of the opaque mesh at static BVH leaf `leaf`: true if the walks
+    /// reach it (the mesh's leaf, then the triangle's own box) and `cuts` finds the segment, in the
+    /// mesh's frame, cutting it.
+    fn remembered_triangle(
+        &self,
+        leaf: u32,
+        triangle: u32,
+        ray: &Ray,
+        slab: &RaySlab,
+        length: f64,
+        cuts: impl FnOnce(&TriMesh, &Ray) -> bool,
+    ) -> bool {
+        let Some(c) = self
+            .static_at(leaf)
+            .filter(|c| self.reached(leaf, slab) && self.opaque(c))
+        else {
+            return false;
+        };
+        let Some(mesh) = c.shape().as_trimesh() else {
+            return false;
+        };
+        let local = ray.inverse_transform_by(c.position());
+        let local_slab = RaySlab::new(&local, length);
+        mesh.bvh()
+            .leaf_node(triangle)
+            .is_some_and(|node| local_slab.hits(&node.aabb()))
+            && cuts(mesh, &local)
     }
 
     /// True if the search of the static BVH with `slab` reaches `leaf`.
@@ -180,21 +194,9 @@ impl World {
                         .is_some_and(|c| self.opaque(c) && hits(c, ray, length))
             }
             Found::Triangle(leaf, triangle) => {
-                let Some(c) = self
-                    .static_at(leaf)
-                    .filter(|c| reached(leaf) && self.opaque(c))
-                else {
-                    return false;
-                };
-                let Some(mesh) = c.shape().as_trimesh() else {
-                    return false;
-                };
-                let local = ray.inverse_transform_by(c.position());
-                let local_slab = RaySlab::new(&local, length);
-                mesh.bvh()
-                    .leaf_node(triangle)
-                    .is_some_and(|node| local_slab.hits(&node.aabb()))
-                    && triangle_blocks(mesh, triangle, &local, length)
+                self.remembered_triangle(leaf, triangle, ray, slab, length, |mesh, local| {
+                    triangle_blocks(mesh, triangle, local, length)
+                })
             }
         }
     }

@@ -27,7 +27,7 @@ pub use shapes::{ColliderView, ShapeView};
 use trajectory::{PathError, Trajectory};
 
 use parry3d_f64::partitioning::Bvh;
-use ray_slab::RaySlab;
+use ray_slab::{RaySlab, Segment};
 
 use crate::channel::materials::{Material, MaterialId, MaterialTable};
 use crate::scenario::obstacle::ObstacleConfig;
@@ -664,13 +664,15 @@ impl World {
     /// True if [`World::trace`] of `from → to` would report a crossing of a person (the followed
     /// person or a pedestrian): each body collider tested as `trace` tests it.
     pub fn trace_crosses_a_person(&self, from: &Point3<f64>, to: &Point3<f64>) -> bool {
-        let delta = to - from;
-        let length = delta.norm();
-        if !(length > 1e-12) {
+        let Some(Segment {
+            ray: forward,
+            length,
+            slab,
+            ..
+        }) = Segment::between(from, to)
+        else {
             return false;
-        }
-        let forward = Ray::new(vector(from.coords), vector(delta / length));
-        let slab = RaySlab::new(&forward, length);
+        };
         self.moving.iter().any(|m| {
             let c = &m.collider;
             self.objects[c.user_data as usize].kind.is_human()
@@ -700,15 +702,16 @@ impl World {
         mut blocker: Option<&mut Option<blocker::Found>>,
     ) {
         out.clear();
-        let delta = to - from;
-        let length = delta.norm();
-        if !(length > 1e-12) {
+        let Some(Segment {
+            ray: forward,
+            dir,
+            length,
+            slab,
+        }) = Segment::between(from, to)
+        else {
             return;
-        }
-        let dir = delta / length;
-        let forward = Ray::new(vector(from.coords), vector(dir));
+        };
         let backward = Ray::new(vector(to.coords), vector(-dir));
-        let slab = RaySlab::new(&forward, length);
         let statics = self
             .static_bvh
             .leaves(|node| slab.hits(&node.aabb()))

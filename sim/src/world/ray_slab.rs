@@ -5,8 +5,42 @@
 //! hundreds of nodes. [`RaySlab`] does the same arithmetic, in the same order, with the reciprocals
 //! taken once per ray, so it accepts and rejects exactly the boxes parry does, for a few instructions.
 
+use nalgebra::{Point3, Vector3};
 use parry3d_f64::bounding_volume::Aabb;
 use parry3d_f64::query::Ray;
+
+/// A segment `from → to` as the world's casts take it: a ray with a unit direction, its length, and
+/// its slab for the BVH walks.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Segment {
+    /// From `from`, along the unit direction.
+    pub ray: Ray,
+    /// The unit direction `from → to`.
+    pub dir: Vector3<f64>,
+    /// |to − from|, the casts' maximum time of impact.
+    pub length: f64,
+    /// [`RaySlab`] of `ray` up to `length`.
+    pub slab: RaySlab,
+}
+
+impl Segment {
+    /// `from → to`, or `None` when its ends coincide (within 1 pm): such a segment crosses nothing.
+    pub(crate) fn between(from: &Point3<f64>, to: &Point3<f64>) -> Option<Self> {
+        let delta = to - from;
+        let length = delta.norm();
+        if !(length > 1e-12) {
+            return None;
+        }
+        let dir = delta / length;
+        let ray = Ray::new(super::vector(from.coords), super::vector(dir));
+        Some(Self {
+            ray,
+            dir,
+            length,
+            slab: RaySlab::new(&ray, length),
+        })
+    }
+}
 
 /// One ray, ready to be tested against many boxes.
 #[derive(Debug, Clone, Copy)]
