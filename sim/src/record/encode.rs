@@ -147,23 +147,29 @@ pub fn link_label(out: &mut String, link: &LinkOutcome) {
     out.push_str(link.class.name());
 }
 
-/// A method's estimate, for `/metrics/error`.
-#[derive(Debug, Clone, Copy)]
-pub struct MethodEstimate<'a> {
-    /// The method's name (its key).
-    pub name: &'a str,
-    /// Its estimate in base_link, if it gave one.
-    pub estimate: Option<Point3<f64>>,
+/// The estimators of a run in the order `/metrics/error` writes them: by name, as the message's map
+/// ([`super::topics::ErrorMessage::methods`]) does.
+#[derive(Debug, Clone)]
+pub struct MethodOrder(Vec<(usize, &'static str)>);
+
+impl MethodOrder {
+    /// For estimates that come in the order of `methods`.
+    pub fn new(methods: &[&'static str]) -> Self {
+        let mut by_name: Vec<_> = methods.iter().copied().enumerate().collect();
+        by_name.sort_by_key(|(_, name)| *name);
+        Self(by_name)
+    }
 }
 
-/// A `/metrics/error` message ([`super::topics::ErrorMessage`]); `methods` sorted by name, as the
-/// message's map writes them.
+/// A `/metrics/error` message ([`super::topics::ErrorMessage`]): `estimates` in base_link, in the
+/// order `methods` was made for.
 pub fn errors_json(
     out: &mut Vec<u8>,
     t_s: f64,
     truth: &Point3<f64>,
     group: &str,
-    methods: &[MethodEstimate<'_>],
+    methods: &MethodOrder,
+    estimates: &[Option<Point3<f64>>],
 ) {
     let j = &mut Json(out);
     j.raw("{\"t_s\":");
@@ -177,17 +183,13 @@ pub fn errors_json(
     j.raw("},\"group\":");
     j.string(group);
     j.raw(",\"methods\":{");
-    for (i, m) in methods.iter().enumerate() {
-        debug_assert!(
-            i == 0 || methods[i - 1].name < m.name,
-            "methods out of order"
-        );
-        if i > 0 {
+    for (k, &(i, name)) in methods.0.iter().enumerate() {
+        if k > 0 {
             j.raw(",");
         }
-        j.string(m.name);
+        j.string(name);
         j.raw(":{");
-        if let Some(e) = m.estimate {
+        if let Some(e) = estimates.get(i).copied().flatten() {
             j.raw("\"error_m\":");
             j.number((e.xy() - truth.xy()).norm());
             j.raw(",\"x_m\":");
@@ -637,14 +639,9 @@ mod tests {
             assert_eq!(read, ranges, "/uwb/ranges at {t}");
 
             ours.clear();
-            let mut methods: Vec<MethodEstimate<'_>> = ESTIMATORS
-                .iter()
-                .zip(&u.estimates)
-                .map(|(name, e)| MethodEstimate { name, estimate: *e })
-                .collect();
-            methods.sort_by_key(|m| m.name);
             let group = crate::record::group_of(&u.classes);
-            errors_json(&mut ours, t, &u.truth_in_robot, group, &methods);
+            let order = MethodOrder::new(&ESTIMATORS);
+            errors_json(&mut ours, t, &u.truth_in_robot, group, &order, &u.estimates);
             let errors = topics::ErrorMessage {
                 t_s: t,
                 truth_m: topics::Xyz {
@@ -653,15 +650,17 @@ mod tests {
                     z: u.truth_in_robot.z,
                 },
                 group: Cow::Borrowed(group),
-                methods: methods
+                // The map puts the methods in its own order.
+                methods: ESTIMATORS
                     .iter()
-                    .map(|m| {
+                    .zip(&u.estimates)
+                    .map(|(name, e)| {
                         let error = topics::MethodError {
-                            error_m: m.estimate.map(|p| (p.xy() - u.truth_in_robot.xy()).norm()),
-                            x_m: m.estimate.map(|p| p.x),
-                            y_m: m.estimate.map(|p| p.y),
+                            error_m: e.map(|p| (p.xy() - u.truth_in_robot.xy()).norm()),
+                            x_m: e.map(|p| p.x),
+                            y_m: e.map(|p| p.y),
                         };
-                        (Cow::Borrowed(m.name), error)
+                        (Cow::Borrowed(*name), error)
                     })
                     .collect::<BTreeMap<_, _>>(),
             };

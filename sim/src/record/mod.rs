@@ -25,9 +25,7 @@ use crate::channel::materials::MaterialTable;
 use crate::channel::{LinkClass, LinkOutcome, LinkPoses};
 use crate::run::{ESTIMATORS, Observer, RunProgress, Simulation, UpdateResult};
 use crate::world::{ObjectKind, World};
-use encode::{
-    MethodEstimate, Poses, Stamp, UpdateEncoder, errors_json, pose_in_frame, ranges_json,
-};
+use encode::{MethodOrder, Poses, Stamp, UpdateEncoder, errors_json, pose_in_frame, ranges_json};
 use topics::frames;
 
 pub use sink::{McapSink, partial_path};
@@ -108,8 +106,8 @@ pub struct Recorder {
     pedestrians: usize,
     /// world_from_pedestrian_i of this update (kept to reuse its memory).
     pedestrian_poses: Vec<(usize, Isometry3<f64>)>,
-    /// The estimators with their index in the update, in name order (`/metrics/error`'s key order).
-    methods_by_name: Vec<(usize, &'static str)>,
+    /// `/metrics/error`'s order of the estimators.
+    methods: MethodOrder,
     last_t: f64,
     error: Option<RecordError>,
 }
@@ -178,9 +176,6 @@ impl Recorder {
 
         let anchors = sim.layout().len();
         let pedestrians = sim.scenario().config.pedestrians.len();
-        let mut methods_by_name: Vec<(usize, &'static str)> =
-            ESTIMATORS.iter().copied().enumerate().collect();
-        methods_by_name.sort_by_key(|(_, name)| *name);
 
         let world = sim.world();
         let statics = world.colliders_where(|o| matches!(o.kind, ObjectKind::Obstacle(_)));
@@ -231,7 +226,7 @@ impl Recorder {
             update_links: Vec::with_capacity(anchors),
             pedestrians,
             pedestrian_poses: Vec::new(),
-            methods_by_name,
+            methods: MethodOrder::new(&ESTIMATORS),
             last_t: 0.0,
             error: None,
         })
@@ -277,19 +272,9 @@ impl Recorder {
         }
         // JSON series.
         sink.write_with(c.ranges, t, |b| ranges_json(b, t, links, &self.materials))?;
-        let mut methods = [MethodEstimate {
-            name: "",
-            estimate: None,
-        }; ESTIMATORS.len()];
-        for (slot, &(i, name)) in methods.iter_mut().zip(&self.methods_by_name) {
-            *slot = MethodEstimate {
-                name,
-                estimate: u.estimates.get(i).copied().flatten(),
-            };
-        }
         let group = group_of(&u.classes);
         sink.write_with(c.errors, t, |b| {
-            errors_json(b, t, &u.truth_in_robot, group, &methods)
+            errors_json(b, t, &u.truth_in_robot, group, &self.methods, &u.estimates)
         })
     }
 

@@ -287,14 +287,7 @@ impl McapSink {
         self.queued()
     }
 
-    /// One message at simulated time `t_s` (log time = publish time).
-    pub fn write(&mut self, channel: u16, t_s: f64, data: &[u8]) -> Result<(), RecordError> {
-        let start = self.batch.bytes.len();
-        self.batch.bytes.extend_from_slice(data);
-        self.message(channel, t_s, start)
-    }
-
-    /// One message whose payload `encode` appends to the buffer it is given.
+    /// One message at simulated time `t_s` (log time = publish time) whose payload `encode` appends to the buffer it is given.
     pub fn write_with(
         &mut self,
         channel: u16,
@@ -316,19 +309,6 @@ impl McapSink {
         let start = self.batch.bytes.len();
         // Encoding into a Vec cannot run out of space.
         let _ = message.encode(&mut self.batch.bytes);
-        self.message(channel, t_s, start)
-    }
-
-    /// One JSON message.
-    pub fn write_json(
-        &mut self,
-        channel: u16,
-        t_s: f64,
-        message: &impl serde::Serialize,
-    ) -> Result<(), RecordError> {
-        let start = self.batch.bytes.len();
-        // Plain structs of numbers and strings always serialise.
-        let _ = serde_json::to_writer(&mut self.batch.bytes, message);
         self.message(channel, t_s, start)
     }
 

@@ -6,7 +6,7 @@ use std::path::Path;
 use foxglove::messages as fg;
 use nalgebra::Point3;
 
-use crate::record::encode::{MethodEstimate, Stamp, errors_json, pose_in_frame};
+use crate::record::encode::{MethodOrder, Stamp, errors_json, pose_in_frame};
 use crate::record::topics::{self, frames};
 use crate::record::{McapSink, RecordError, RecordingSummary, group_of};
 use crate::run::UpdateResult;
@@ -15,8 +15,8 @@ use crate::run::UpdateResult;
 #[derive(Debug)]
 pub struct ReplayRecorder {
     sink: McapSink,
-    /// The methods with their index, in name order (`/metrics/error`'s key order).
-    methods_by_name: Vec<(usize, &'static str)>,
+    /// `/metrics/error`'s order of the methods.
+    methods: MethodOrder,
     estimates: Vec<u16>,
     truth: u16,
     errors: u16,
@@ -53,12 +53,9 @@ impl ReplayRecorder {
                 ("tag_height_m", tag_height_m.to_string()),
             ],
         )?;
-        let mut methods_by_name: Vec<(usize, &'static str)> =
-            methods.iter().copied().enumerate().collect();
-        methods_by_name.sort_by_key(|(_, name)| *name);
         Ok(Self {
             sink,
-            methods_by_name,
+            methods: MethodOrder::new(&methods),
             estimates,
             truth,
             errors,
@@ -91,16 +88,8 @@ impl ReplayRecorder {
         } else {
             group_of(&u.classes)
         };
-        let methods: Vec<MethodEstimate<'_>> = self
-            .methods_by_name
-            .iter()
-            .map(|&(i, name)| MethodEstimate {
-                name,
-                estimate: u.estimates.get(i).copied().flatten(),
-            })
-            .collect();
         self.sink.write_with(self.errors, t, |b| {
-            errors_json(b, u.t, &truth, group, &methods)
+            errors_json(b, u.t, &truth, group, &self.methods, &u.estimates)
         })
     }
 
