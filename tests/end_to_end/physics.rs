@@ -210,13 +210,14 @@ fn warehouse_racks_block_links() {
 }
 
 /// The faces a link remembers between exchanges are a cache: along a walk (small steps, where they
-/// are reused), across jumps (where they are not) and back, every answer is the exact set.
+/// are reused), across jumps (where they are not) and back, the reflection points found are exactly
+/// those of every face the uncached search lists.
 #[test]
-fn reflectors_near_a_link_are_the_exact_set_whether_or_not_remembered() {
+fn reflection_points_near_a_link_are_the_exact_set_whether_or_not_remembered() {
     let s = Scenario::load(&repo().join("worlds/warehouse.toml")).unwrap();
     let world = World::build(&s).unwrap();
     let anchor = Point3::new(-3.3, 2.8, 0.6);
-    let (mut exact, mut cached) = (Vec::new(), Vec::new());
+    let (mut near, mut cached) = (Vec::new(), Vec::new());
     let mut tags: Vec<Point3<f64>> = (0..400)
         .map(|i| Point3::new(-2.0 + 0.05 * i as f64, 2.6 + 0.01 * i as f64, 1.0))
         .collect();
@@ -225,20 +226,33 @@ fn reflectors_near_a_link_are_the_exact_set_whether_or_not_remembered() {
         [[12.0, 6.7], [0.0, 15.0], [-5.0, -2.0], [12.0, 6.7]].map(|[x, y]| Point3::new(x, y, 1.0)),
     );
     tags.extend((0..100).map(|i| Point3::new(12.8 - 0.1 * i as f64, 6.7, 1.1)));
-    let mut reused_a_lot = 0;
+    let (mut faces_met, mut points_found) = (0, 0);
     for (k, tag) in tags.iter().enumerate() {
         // the anchor creeps too, and two links share the world
         let a = anchor + nalgebra::Vector3::new(0.001 * k as f64, 0.0, 0.0);
         for (link, excess) in [(0, 6.0), (3, 2.0)] {
-            world.reflectors_near(&a, tag, excess, &mut exact);
-            world.reflectors_near_link(link, &a, tag, excess, &mut cached);
-            assert_eq!(cached, exact, "exchange {k}, link {link}");
-            reused_a_lot += exact.len();
+            let longest = (tag - a).norm() + excess;
+            world.reflectors_near(&a, tag, excess, &mut near);
+            let exact: Vec<(u32, Point3<f64>)> = near
+                .iter()
+                .filter_map(|&i| {
+                    let p =
+                        world.reflectors()[i as usize].reflection_point_within(&a, tag, longest);
+                    p.map(|p| (i, p))
+                })
+                .collect();
+            world.reflection_points_near_link(link, &a, tag, longest, &mut cached);
+            cached.sort_by_key(|&(i, _)| i);
+            let mut exact_sorted = exact.clone();
+            exact_sorted.sort_by_key(|&(i, _)| i);
+            assert_eq!(cached, exact_sorted, "exchange {k}, link {link}");
+            faces_met += near.len();
+            points_found += exact.len();
         }
     }
     assert!(
-        reused_a_lot > 10_000,
-        "the walk should meet many faces: {reused_a_lot}"
+        faces_met > 10_000 && points_found > 1_000,
+        "the walk should meet many faces and reflections: {faces_met}, {points_found}"
     );
 }
 

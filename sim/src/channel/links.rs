@@ -234,7 +234,7 @@ pub struct Channel {
     leg: Vec<Crossing>,
     /// The tag-side leg's crossings (`leg` holds the anchor side's).
     other_leg: Vec<Crossing>,
-    near: Vec<u32>,
+    near: Vec<(u32, Point3<f64>)>,
     geometric: Vec<(f64, u32, Point3<f64>)>,
     /// Per anchor, per reflector: what blocked the legs (anchor side, tag side) of its reflection at
     /// the last exchange (a cache: see [`World::blocked_remembering`]).
@@ -536,14 +536,10 @@ impl Channel {
         let mut other_leg = std::mem::take(&mut self.other_leg);
         let mut near = std::mem::take(&mut self.near);
         let mut geometric = std::mem::take(&mut self.geometric);
-        world.reflectors_near_link(anchor, a, t, self.params.max_reflection_excess_m, &mut near);
-        geometric.clear();
         let longest = (t - a).norm() + self.params.max_reflection_excess_m;
-        for &index in &near {
-            let Some(p) = world.reflectors()[index as usize].reflection_point_within(a, t, longest)
-            else {
-                continue;
-            };
+        world.reflection_points_near_link(anchor, a, t, longest, &mut near);
+        geometric.clear();
+        for &(index, p) in &near {
             let (la, lt) = ((p - a).norm(), (t - p).norm());
             if la >= 2.0 * FACE_CLEARANCE_M && lt >= 2.0 * FACE_CLEARANCE_M && la + lt <= longest {
                 geometric.push((la + lt, index, p));

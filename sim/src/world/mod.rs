@@ -181,11 +181,8 @@ pub struct World {
     /// BVH over the bounded reflectors' AABBs (index = position in `reflectors`; the floor, index 0,
     /// is unbounded and not in it).
     reflector_bvh: parry3d_f64::partitioning::Bvh,
-    /// The bounds of the bounded reflectors, as in `reflector_bvh` (index = position in `reflectors`
-    /// minus one).
-    reflector_boxes: Vec<Aabb>,
     /// Per link (caller's index), the faces near its last exchanges. A cache only: every answer is the
-    /// one [`World::reflectors_near`] gives (see `near_faces`). Behind a mutex so that queries take
+    /// one the uncached search gives (see `near_faces`). Behind a mutex so that queries take
     /// `&self`; one run's links are evaluated in order on one thread, so it is never contended.
     near_faces: std::sync::Mutex<Vec<near_faces::NearFaces>>,
     materials: MaterialTable,
@@ -241,7 +238,6 @@ impl World {
             moving: Vec::new(),
             reflectors: vec![Reflector::floor()],
             reflector_bvh: parry3d_f64::partitioning::Bvh::new(),
-            reflector_boxes: Vec::new(),
             near_faces: std::sync::Mutex::new(Vec::new()),
             materials: materials.clone(),
             floor: materials.id("concrete").unwrap_or(MaterialId(0)),
@@ -315,7 +311,6 @@ impl World {
         let boxes: Vec<Aabb> = world.reflectors[1..].iter().map(Reflector::aabb).collect();
         world.reflector_bvh =
             parry3d_f64::partitioning::Bvh::from_leaves(Default::default(), &boxes);
-        world.reflector_boxes = boxes;
         world.statics = world.colliders.iter().map(|(h, _)| h).collect();
         let boxes: Vec<Aabb> = world
             .statics
@@ -629,20 +624,32 @@ impl World {
         );
     }
 
-    /// [`World::reflectors_near`] for the exchanges of one link, `link` (any small index the caller
-    /// keeps per link, e.g. the anchor's): the same faces in the same order, found faster when the
-    /// link's ends have moved little since its last exchange.
-    pub fn reflectors_near_link(
+    /// The first-order reflection points of `a → t` no longer than `max_length_m`, on the faces
+    /// [`World::reflectors_near`] lists for that excess, as `(reflector index, point)` in no particular
+    /// order: each [`Reflector::reflection_point_within`]. `link` is any small index the caller keeps
+    /// per link (e.g. the anchor's): the faces near its last exchanges are remembered, so few are
+    /// tested while its ends move little. `out` is cleared first.
+    pub fn reflection_points_near_link(
         &self,
         link: usize,
         a: &Point3<f64>,
         t: &Point3<f64>,
-        max_excess_m: f64,
-        out: &mut Vec<u32>,
+        max_length_m: f64,
+        out: &mut Vec<(u32, Point3<f64>)>,
     ) {
         out.clear();
-        out.push(0);
-        let budget = (t - a).norm() + max_excess_m.max(0.0);
+        let length_squared = (t - a).norm_squared();
+        let max_squared = max_length_m * max_length_m;
+        let mut point = |i: u32| {
+            if let Some(p) = self
+                .reflectors
+                .get(i as usize)
+                .and_then(|r| r.reflection_point_bounded(a, t, length_squared, max_squared))
+            {
+                out.push((i, p));
+            }
+        };
+        point(0);
         let mut links = self
             .near_faces
             .lock()
@@ -650,15 +657,12 @@ impl World {
         if links.len() <= link {
             links.resize_with(link + 1, Default::default);
         }
-        links[link].find(
-            &self.reflector_bvh,
-            &self.reflector_boxes,
-            &self.reflectors[1..],
-            a,
-            t,
-            budget,
-            |i| out.push(i + 1),
-        );
+        // A face's reflection no longer than the maximum lies in its box, so the box reaches the
+        // ellipsoid of that budget (see `near_faces`).
+        let budget = max_length_m.max((t - a).norm());
+        for &i in links[link].candidates(&self.reflector_bvh, &self.reflectors[1..], a, t, budget) {
+            point(i + 1);
+        }
     }
 
     /// True if [`World::trace`] of `from → to` would report a crossing of a person (the followed

@@ -12,8 +12,11 @@
 //! Only faces that can reflect are kept: those facing both ends ([`Reflector::faces`]). A face is
 //! remembered unless an end is more than [`SLACK_M`] behind its plane: the height of an end above a
 //! plane changes by at most the end's movement, which stays within [`SLACK_M`] while the faces are
-//! used, so a face left out cannot come to face both ends; each exchange then tests the exact
-//! condition on the faces remembered.
+//! used, so a face left out cannot come to face both ends.
+//!
+//! Each exchange then looks for the reflection point on every face remembered. That test needs no
+//! box test first: a reflection point P on a face, with |AP| + |PT| within the budget, lies in the
+//! face's box, so the box reaches the ellipsoid.
 
 use nalgebra::Point3;
 use parry3d_f64::bounding_volume::Aabb;
@@ -50,29 +53,23 @@ pub(super) struct NearFaces {
 }
 
 impl NearFaces {
-    /// Calls `keep` with every leaf of `bvh` (indexing `boxes` and `faces`) whose box reaches the
-    /// ellipsoid of `a`, `t` and `budget` and whose face faces both ends, in the BVH's traversal order.
-    #[allow(clippy::too_many_arguments)]
-    pub(super) fn find(
+    /// The leaves of `bvh` (indexing `faces`) that may carry a reflection of `a → t` no longer than
+    /// `budget`: a superset, in the BVH's traversal order, of those whose box reaches the ellipsoid of
+    /// `a`, `t` and `budget` and whose face faces both ends. The caller tests each exactly (the
+    /// reflection point itself: [`Reflector::reflection_point_within`] makes the facing test and
+    /// bounds the length, which a face whose box misses the ellipsoid cannot meet).
+    pub(super) fn candidates(
         &mut self,
         bvh: &Bvh,
-        boxes: &[Aabb],
         faces: &[Reflector],
         a: &Point3<f64>,
         t: &Point3<f64>,
         budget: f64,
-        mut keep: impl FnMut(u32),
-    ) {
-        let (av, tv) = (super::vector(a.coords), super::vector(t.coords));
+    ) -> &[u32] {
         let drift = (a - self.a).norm() + (t - self.t).norm();
         let remembered = self.budget_m > 0.0
             && budget + drift + ROUNDING_M <= self.budget_m
             && drift + ROUNDING_M <= SLACK_M;
-        let facing = |i: u32, margin_m: f64| {
-            faces
-                .get(i as usize)
-                .is_some_and(|f| f.faces(a, t, margin_m))
-        };
         if !remembered {
             self.budget_m = 0.0;
             self.faces.clear();
@@ -80,21 +77,17 @@ impl NearFaces {
             // was clear in between): its exchanges in the shadow of a rack come in runs, and collecting
             // the exact set first cost more than it saved.
             let wide = budget + SLACK_M;
+            let (av, tv) = (super::vector(a.coords), super::vector(t.coords));
             self.faces.extend(
                 bvh.leaves(|node| reaches(&node.aabb(), av, tv, wide))
-                    .filter(|&i| facing(i, SLACK_M)),
+                    .filter(|&i| {
+                        faces
+                            .get(i as usize)
+                            .is_some_and(|f| f.faces(a, t, SLACK_M))
+                    }),
             );
             (self.a, self.t, self.budget_m) = (*a, *t, wide);
         }
-        for &i in &self.faces {
-            // Facing first: two dot products, where the box test takes two square roots.
-            if facing(i, 0.0)
-                && boxes
-                    .get(i as usize)
-                    .is_some_and(|b| reaches(b, av, tv, budget))
-            {
-                keep(i);
-            }
-        }
+        &self.faces
     }
 }

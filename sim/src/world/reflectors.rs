@@ -213,12 +213,25 @@ impl Reflector {
         t: &Point3<f64>,
         max_length_m: f64,
     ) -> Option<Point3<f64>> {
+        self.reflection_point_bounded(a, t, (t - a).norm_squared(), max_length_m * max_length_m)
+    }
+
+    /// [`Reflector::reflection_point_within`] with |t − a|² and the square of the maximum length
+    /// given: the same for every face a path is tested on.
+    #[inline]
+    pub(crate) fn reflection_point_bounded(
+        &self,
+        a: &Point3<f64>,
+        t: &Point3<f64>,
+        length_squared: f64,
+        max_length_squared: f64,
+    ) -> Option<Point3<f64>> {
         let n = self.normal.into_inner();
         let (da, dt) = (self.height_of(a), self.height_of(t));
         if !(da > MIN_HEIGHT_M && dt > MIN_HEIGHT_M) {
             return None;
         }
-        if (t - a).norm_squared() + 4.0 * da * dt > max_length_m * max_length_m {
+        if length_squared + 4.0 * da * dt > max_length_squared {
             return None;
         }
 
