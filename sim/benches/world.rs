@@ -66,7 +66,9 @@ fn warehouse_links(c: &mut Criterion) {
             |mut sim| {
                 let mut sink = Discard(0);
                 sim.run(35.0, &mut sink);
-                black_box(sink.0)
+                // Returned so that it is dropped after the timing: freeing the world is not part of
+                // a link's evaluation.
+                (black_box(sink.0), sim)
             },
             criterion::BatchSize::LargeInput,
         )
@@ -115,7 +117,9 @@ fn hall_follow_realtime(c: &mut Criterion) {
             |mut sim| {
                 let mut sink = Discard(0);
                 sim.run(40.0, &mut sink);
-                black_box(sink.0)
+                // Returned so that it is dropped after the timing: freeing the world is not part of
+                // the simulation.
+                (black_box(sink.0), sim)
             },
             criterion::BatchSize::LargeInput,
         )

@@ -24,6 +24,7 @@ use parry3d_f64::math::Vector;
 use parry3d_f64::partitioning::Bvh;
 
 use super::Reflector;
+use super::reflectors::Plane;
 
 /// How much wider the remembered ellipsoid is than the exact one, m (in |AP| + |PT|), and how far
 /// behind a face an end may be for the face to be remembered. A tag walking at 1–2 m/s moves 0.1–0.2 m
@@ -48,8 +49,9 @@ pub(super) struct NearFaces {
     a: Point3<f64>,
     t: Point3<f64>,
     budget_m: f64,
-    /// Indices into the reflector BVH's leaves.
-    faces: Vec<u32>,
+    /// Indices into the reflector BVH's leaves, with their faces' planes (screened at every exchange:
+    /// kept here, they are read from contiguous memory).
+    faces: Vec<(u32, Plane)>,
 }
 
 impl NearFaces {
@@ -65,7 +67,7 @@ impl NearFaces {
         a: &Point3<f64>,
         t: &Point3<f64>,
         budget: f64,
-    ) -> &[u32] {
+    ) -> &[(u32, Plane)] {
         let drift = (a - self.a).norm() + (t - self.t).norm();
         let remembered = self.budget_m > 0.0
             && budget + drift + ROUNDING_M <= self.budget_m
@@ -80,10 +82,9 @@ impl NearFaces {
             let (av, tv) = (super::vector(a.coords), super::vector(t.coords));
             self.faces.extend(
                 bvh.leaves(|node| reaches(&node.aabb(), av, tv, wide))
-                    .filter(|&i| {
-                        faces
-                            .get(i as usize)
-                            .is_some_and(|f| f.faces(a, t, SLACK_M))
+                    .filter_map(|i| {
+                        let f = faces.get(i as usize)?;
+                        f.faces(a, t, SLACK_M).then(|| (i, f.plane()))
                     }),
             );
             (self.a, self.t, self.budget_m) = (*a, *t, wide);

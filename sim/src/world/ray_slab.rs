@@ -50,6 +50,11 @@ pub(crate) struct RaySlab {
     inverse: [f64; 3],
     /// Axes along which the ray does not advance.
     flat: [bool; 3],
+    /// Axes along which it goes backwards: there the slab is entered at the box's maximum.
+    backwards: [bool; 3],
+    /// True if some advancing axis has an infinite reciprocal (a subnormal direction component): the
+    /// slab distances can then be NaN, and only parry's own sequence of steps is sure to agree.
+    literal: bool,
     max_time_of_impact: f64,
 }
 
@@ -58,18 +63,67 @@ impl RaySlab {
     pub(crate) fn new(ray: &Ray, max_time_of_impact: f64) -> Self {
         let (o, d) = (ray.origin, ray.dir);
         let (o, d) = ([o.x, o.y, o.z], [d.x, d.y, d.z]);
+        let inverse = d.map(|c| 1.0 / c);
+        let flat = d.map(|c| c == 0.0);
         Self {
             origin: o,
-            inverse: d.map(|c| 1.0 / c),
-            flat: d.map(|c| c == 0.0),
+            inverse,
+            flat,
+            backwards: d.map(|c| c < 0.0),
+            literal: (0..3).any(|i| !flat[i] && !inverse[i].is_finite()),
             max_time_of_impact,
         }
     }
 
     /// True if the ray meets `aabb` within its length: parry's `intersects_local_ray` (a solid cast),
     /// bit for bit.
-    #[inline]
+    ///
+    /// parry orders each axis's two slab distances by comparing them; here the direction's sign
+    /// orders them, which is the same order whenever neither is NaN. With finite box bounds and
+    /// reciprocals neither can be (a finite difference times a finite non-zero number), and rays
+    /// with an infinite reciprocal take parry's steps ([`RaySlab::hits_literally`]). Without NaN,
+    /// `if near > tmin` and `if far < tmax` keep what `f64::max` and `f64::min` keep, up to the sign
+    /// of a zero, which no comparison sees.
+    #[inline(always)]
     pub(crate) fn hits(&self, aabb: &Aabb) -> bool {
+        if self.literal {
+            return self.hits_literally(aabb);
+        }
+        let (mins, maxs) = (aabb.mins, aabb.maxs);
+        let (mins, maxs) = ([mins.x, mins.y, mins.z], [maxs.x, maxs.y, maxs.z]);
+        let mut tmin: f64 = 0.0;
+        let mut tmax = self.max_time_of_impact;
+        for i in 0..3 {
+            let o = self.origin[i];
+            if self.flat[i] {
+                if o < mins[i] || o > maxs[i] {
+                    return false;
+                }
+            } else {
+                let (enter, leave) = if self.backwards[i] {
+                    (maxs[i], mins[i])
+                } else {
+                    (mins[i], maxs[i])
+                };
+                let near = (enter - o) * self.inverse[i];
+                let far = (leave - o) * self.inverse[i];
+                if near > tmin {
+                    tmin = near;
+                }
+                if far < tmax {
+                    tmax = far;
+                }
+                if tmin > tmax {
+                    return false;
+                }
+            }
+        }
+        true
+    }
+
+    /// parry's slab test step for step.
+    #[cold]
+    fn hits_literally(&self, aabb: &Aabb) -> bool {
         let (mins, maxs) = (aabb.mins, aabb.maxs);
         let (mins, maxs) = ([mins.x, mins.y, mins.z], [maxs.x, maxs.y, maxs.z]);
         let mut tmin: f64 = 0.0;

@@ -64,6 +64,35 @@ pub struct Reflector {
     bounds: (Point3<f64>, Point3<f64>),
 }
 
+/// A reflector's plane: what the first tests of a reflection read, small enough that many faces'
+/// planes can be screened from contiguous memory ([`Reflector::plane`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Plane {
+    point: Point3<f64>,
+    normal: Vector3<f64>,
+}
+
+impl Plane {
+    /// The heights `(d_a, d_t)` of `a` and `t` above the plane, if both are in front of it (by more
+    /// than [`MIN_HEIGHT_M`]) and the reflected path, √(L² + 4·d_a·d_t) for L² = `length_squared`,
+    /// is no longer than √`max_length_squared`: the tests of [`Reflector::reflection_point_within`]
+    /// that do not depend on the face's extent, computed as [`Reflector::height_of`] computes them.
+    #[inline]
+    pub(crate) fn screen(
+        &self,
+        a: &Point3<f64>,
+        t: &Point3<f64>,
+        length_squared: f64,
+        max_length_squared: f64,
+    ) -> Option<(f64, f64)> {
+        let (da, dt) = ((a - self.point).dot(&self.normal), (t - self.point).dot(&self.normal));
+        (da > MIN_HEIGHT_M
+            && dt > MIN_HEIGHT_M
+            && !(length_squared + 4.0 * da * dt > max_length_squared))
+            .then_some((da, dt))
+    }
+}
+
 impl Reflector {
     /// The floor, z = 0.
     pub fn floor() -> Self {
@@ -226,16 +255,31 @@ impl Reflector {
         length_squared: f64,
         max_length_squared: f64,
     ) -> Option<Point3<f64>> {
-        let n = self.normal.into_inner();
-        let (da, dt) = (self.height_of(a), self.height_of(t));
-        if !(da > MIN_HEIGHT_M && dt > MIN_HEIGHT_M) {
-            return None;
-        }
-        if length_squared + 4.0 * da * dt > max_length_squared {
-            return None;
-        }
+        let (da, dt) = self
+            .plane()
+            .screen(a, t, length_squared, max_length_squared)?;
+        self.reflection_point_at(a, t, da, dt)
+    }
 
-        let image = t - n * (2.0 * dt);
+    /// The face's plane, for [`Plane::screen`].
+    pub(crate) fn plane(&self) -> Plane {
+        Plane {
+            point: self.point,
+            normal: self.normal.into_inner(),
+        }
+    }
+
+    /// The reflection point of `a → t` given the heights `da`, `dt` of its ends above the plane, both
+    /// positive, if it lies on the face.
+    #[inline]
+    pub(crate) fn reflection_point_at(
+        &self,
+        a: &Point3<f64>,
+        t: &Point3<f64>,
+        da: f64,
+        dt: f64,
+    ) -> Option<Point3<f64>> {
+        let image = t - self.normal.into_inner() * (2.0 * dt);
         // The segment a → image crosses the plane at fraction s = da / (da + dt).
         let s = da / (da + dt);
         let p = a + (image - a) * s;
