@@ -660,7 +660,8 @@ impl World {
         // A face's reflection no longer than the maximum lies in its box, so the box reaches the
         // ellipsoid of that budget (see `near_faces`).
         let budget = max_length_m.max((t - a).norm());
-        let faces = links[link].candidates(&self.reflector_bvh, &self.reflectors[1..], a, t, budget);
+        let faces =
+            links[link].candidates(&self.reflector_bvh, &self.reflectors[1..], a, t, budget);
         for (i, plane) in faces {
             // Most remembered faces fail the plane's tests, which read nothing else of the face.
             let Some((da, dt)) = plane.screen(a, t, length_squared, max_squared) else {

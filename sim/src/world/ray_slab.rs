@@ -52,8 +52,9 @@ pub(crate) struct RaySlab {
     flat: [bool; 3],
     /// Axes along which it goes backwards: there the slab is entered at the box's maximum.
     backwards: [bool; 3],
-    /// True if some advancing axis has an infinite reciprocal (a subnormal direction component): the
-    /// slab distances can then be NaN, and only parry's own sequence of steps is sure to agree.
+    /// True if the ray does not advance along some axis, or has an infinite reciprocal along one (a
+    /// subnormal direction component, where the slab distances can be NaN): [`RaySlab::hits`] then
+    /// takes parry's own sequence of steps.
     literal: bool,
     max_time_of_impact: f64,
 }
@@ -70,7 +71,7 @@ impl RaySlab {
             inverse,
             flat,
             backwards: d.map(|c| c < 0.0),
-            literal: (0..3).any(|i| !flat[i] && !inverse[i].is_finite()),
+            literal: (0..3).any(|i| flat[i] || !inverse[i].is_finite()),
             max_time_of_impact,
         }
     }
@@ -78,12 +79,15 @@ impl RaySlab {
     /// True if the ray meets `aabb` within its length: parry's `intersects_local_ray` (a solid cast),
     /// bit for bit.
     ///
-    /// parry orders each axis's two slab distances by comparing them; here the direction's sign
-    /// orders them, which is the same order whenever neither is NaN. With finite box bounds and
-    /// reciprocals neither can be (a finite difference times a finite non-zero number), and rays
-    /// with an infinite reciprocal take parry's steps ([`RaySlab::hits_literally`]). Without NaN,
-    /// `if near > tmin` and `if far < tmax` keep what `f64::max` and `f64::min` keep, up to the sign
-    /// of a zero, which no comparison sees.
+    /// parry orders each axis's two slab distances by comparing them and returns as soon as the
+    /// interval is empty; here the direction's sign orders them, and one comparison at the end
+    /// decides (the interval only shrinks, so it is empty at the end iff it was empty after some
+    /// axis). Both agree whenever no slab distance is NaN: with finite box bounds and finite non-zero
+    /// reciprocals none can be (a finite difference times a finite non-zero number), and rays with a
+    /// zero direction component or an infinite reciprocal take parry's steps
+    /// ([`RaySlab::hits_literally`]). Without NaN, `if near > tmin` and `if far < tmax` keep what
+    /// `f64::max` and `f64::min` keep, up to the sign of a zero, which no comparison sees. The
+    /// early returns parry takes are branches a BVH walk cannot predict; this has none.
     #[inline(always)]
     pub(crate) fn hits(&self, aabb: &Aabb) -> bool {
         if self.literal {
@@ -95,34 +99,24 @@ impl RaySlab {
         let mut tmax = self.max_time_of_impact;
         for i in 0..3 {
             let o = self.origin[i];
-            if self.flat[i] {
-                if o < mins[i] || o > maxs[i] {
-                    return false;
-                }
+            let (enter, leave) = if self.backwards[i] {
+                (maxs[i], mins[i])
             } else {
-                let (enter, leave) = if self.backwards[i] {
-                    (maxs[i], mins[i])
-                } else {
-                    (mins[i], maxs[i])
-                };
-                let near = (enter - o) * self.inverse[i];
-                let far = (leave - o) * self.inverse[i];
-                if near > tmin {
-                    tmin = near;
-                }
-                if far < tmax {
-                    tmax = far;
-                }
-                if tmin > tmax {
-                    return false;
-                }
+                (mins[i], maxs[i])
+            };
+            let near = (enter - o) * self.inverse[i];
+            let far = (leave - o) * self.inverse[i];
+            if near > tmin {
+                tmin = near;
+            }
+            if far < tmax {
+                tmax = far;
             }
         }
-        true
+        !(tmin > tmax)
     }
 
     /// parry's slab test step for step.
-    #[cold]
     fn hits_literally(&self, aabb: &Aabb) -> bool {
         let (mins, maxs) = (aabb.mins, aabb.maxs);
         let (mins, maxs) = ([mins.x, mins.y, mins.z], [maxs.x, maxs.y, maxs.z]);

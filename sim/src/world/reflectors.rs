@@ -85,11 +85,27 @@ impl Plane {
         length_squared: f64,
         max_length_squared: f64,
     ) -> Option<(f64, f64)> {
-        let (da, dt) = ((a - self.point).dot(&self.normal), (t - self.point).dot(&self.normal));
-        (da > MIN_HEIGHT_M
-            && dt > MIN_HEIGHT_M
-            && !(length_squared + 4.0 * da * dt > max_length_squared))
-            .then_some((da, dt))
+        let (da, dt, passes) = self.screened(a, t, length_squared, max_length_squared);
+        passes.then_some((da, dt))
+    }
+
+    /// [`Plane::screen`] as the two heights and whether it passes, without a branch.
+    #[inline(always)]
+    fn screened(
+        &self,
+        a: &Point3<f64>,
+        t: &Point3<f64>,
+        length_squared: f64,
+        max_length_squared: f64,
+    ) -> (f64, f64, bool) {
+        let (da, dt) = (
+            (a - self.point).dot(&self.normal),
+            (t - self.point).dot(&self.normal),
+        );
+        let passes = (da > MIN_HEIGHT_M)
+            & (dt > MIN_HEIGHT_M)
+            & !(length_squared + 4.0 * da * dt > max_length_squared);
+        (da, dt, passes)
     }
 }
 
@@ -285,7 +301,8 @@ impl Reflector {
         let p = a + (image - a) * s;
         // Most specular points miss the face by far: six comparisons settle them (see BOUNDS_MARGIN_M).
         let (lo, hi) = &self.bounds;
-        let within = (0..3).all(|i| lo[i] <= p[i] && p[i] <= hi[i]);
+        // Evaluated whole (`&`, not `&&`): one branch, not six unpredictable ones.
+        let within = (0..3).fold(true, |w, i| w & (lo[i] <= p[i]) & (p[i] <= hi[i]));
         (within && self.contains(&p)).then_some(p)
     }
 
