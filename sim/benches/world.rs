@@ -25,31 +25,46 @@ fn channel_of(s: &Scenario) -> Channel {
     Channel::for_scenario(&s.config)
 }
 
-/// The run's own anchor and tag poses at `t`, from a world advanced to `t`.
+/// The run's anchor mounts on the robot and the tag's on the person.
+struct Mounts {
+    anchors: Vec<Isometry3<f64>>,
+    tag: Isometry3<f64>,
+}
+
+impl Mounts {
+    fn of(s: &Scenario) -> Self {
+        let (offset, yaw, _) = s.config.person.tag_placement();
+        let z_turn = |yaw| UnitQuaternion::from_axis_angle(&Vector3::z_axis(), yaw);
+        let robot = &s.config.robot;
+        Self {
+            anchors: (robot.anchors.iter().enumerate())
+                .map(|(i, a)| {
+                    let at = Translation3::new(a[0], a[1], a[2]);
+                    Isometry3::from_parts(at, z_turn(robot.anchor_yaw(i)))
+                })
+                .collect(),
+            tag: Isometry3::from_parts(
+                Translation3::new(offset[0], offset[1], offset[2]),
+                z_turn(yaw),
+            ),
+        }
+    }
+
+    /// Anchor `k`'s and the tag's poses in the world as it is now.
+    fn link(&self, world: &World, k: usize) -> LinkPoses {
+        LinkPoses {
+            anchor: world.world_from_robot() * self.anchors[k],
+            tag: world.world_from_person() * self.tag,
+        }
+    }
+}
+
+/// Every anchor's link poses at `t`, from a world advanced to `t`.
 fn poses_at(world: &mut World, s: &Scenario, t: f64) -> Vec<LinkPoses> {
     world.advance_to(t);
-    let (offset, yaw, _) = s.config.person.tag_placement();
-    let tag = world.world_from_person()
-        * Isometry3::from_parts(
-            Translation3::new(offset[0], offset[1], offset[2]),
-            UnitQuaternion::from_axis_angle(&Vector3::z_axis(), yaw),
-        );
-    s.config
-        .robot
-        .anchors
-        .iter()
-        .enumerate()
-        .map(|(i, a)| LinkPoses {
-            anchor: world.world_from_robot()
-                * Isometry3::from_parts(
-                    Translation3::new(a[0], a[1], a[2]),
-                    UnitQuaternion::from_axis_angle(
-                        &Vector3::z_axis(),
-                        s.config.robot.anchor_yaw(i),
-                    ),
-                ),
-            tag,
-        })
+    let mounts = Mounts::of(s);
+    (0..mounts.anchors.len())
+        .map(|k| mounts.link(world, k))
         .collect()
 }
 
@@ -69,6 +84,40 @@ fn warehouse_links(c: &mut Criterion) {
                 // Returned so that it is dropped after the timing: freeing the world is not part of
                 // a link's evaluation.
                 (black_box(sink.0), sim)
+            },
+            criterion::BatchSize::LargeInput,
+        )
+    });
+
+    // The same 1400 exchanges (the run's slot times, anchors and walk), each the world advanced to
+    // its instant and the channel evaluated: link evaluations alone, without the estimators and
+    // the run's bookkeeping.
+    let ranging = &s.config.ranging;
+    let anchors = s.config.robot.anchors.len();
+    let (period, slot) = (1.0 / ranging.update_rate_hz, ranging.slot_s(anchors));
+    let schedule: Vec<(usize, f64)> = (0..(35.0 / period).round() as usize)
+        .flat_map(|u| (0..anchors).map(move |k| (k, u as f64 * period + k as f64 * slot)))
+        .collect();
+    assert_eq!(schedule.len(), 1400);
+    let mounts = Mounts::of(&s);
+    group.bench_function("links_only_35s", |b| {
+        b.iter_batched(
+            || {
+                let world = World::build(&s).expect("world");
+                let channel = channel_of(&s);
+                let mut rng = stream_rng(1, 0, 1);
+                let devices = Devices::draw(channel.params(), anchors, &mut rng);
+                (world, channel, devices, rng)
+            },
+            |(mut world, mut channel, mut devices, mut rng)| {
+                let mut sum = 0.0;
+                for &(k, t) in &schedule {
+                    world.advance_to(t);
+                    let poses = mounts.link(&world, k);
+                    let outcome = channel.exchange(&world, k, &poses, t, &mut devices, &mut rng);
+                    sum += outcome.range_m.unwrap_or(0.0);
+                }
+                (black_box(sum), world, channel)
             },
             criterion::BatchSize::LargeInput,
         )

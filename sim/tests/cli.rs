@@ -47,6 +47,53 @@ fn bad_arguments_exit_non_zero_with_a_message_on_stderr() {
     assert!(out.stdout.is_empty());
 }
 
+/// `bench` times the world's own schedule: the bundled hall_follow ranges 4 anchors at 10 Hz, so 2 s
+/// are 80 link evaluations and 20 updates per run; no runs is refused.
+#[test]
+fn bench_times_the_scheduled_exchanges() {
+    let out = uwbsim(&["bench", "--runs", "3", "--duration", "2"]);
+    assert!(out.status.success());
+    let text = String::from_utf8_lossy(&out.stdout).to_string();
+    assert!(
+        text.contains("each run: 80 link evaluations, 20 updates"),
+        "{text}"
+    );
+    for row in ["best", "p10", "median", "p90"] {
+        let line = text
+            .lines()
+            .find(|l| l.starts_with(row))
+            .unwrap_or_else(|| panic!("no {row} row: {text}"));
+        let figures: Vec<f64> = line
+            .split_whitespace()
+            .skip(1)
+            .map(|f| f.parse().expect("a number"))
+            .collect();
+        // ms per run, links per second, × real time: the same timing three ways.
+        let [ms, links_per_s, real_time] = figures[..] else {
+            panic!("{line}")
+        };
+        assert!(
+            ms > 0.0 && (links_per_s * ms / 1e3 / 80.0 - 1.0).abs() < 0.01,
+            "{line}"
+        );
+        assert!((real_time * ms / 1e3 / 2.0 - 1.0).abs() < 0.01, "{line}");
+    }
+    let none = uwbsim(&["bench", "--runs", "0"]);
+    assert!(!none.status.success());
+    assert!(String::from_utf8_lossy(&none.stderr).contains("--runs must be at least 1"));
+}
+
+/// An error names the file and its reason once.
+#[test]
+fn a_missing_world_is_reported_once() {
+    let out = uwbsim(&["run", "no/such/world.toml", "--no-record"]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr).to_string();
+    assert_eq!(err.lines().count(), 1, "{err}");
+    assert_eq!(err.matches("no/such/world.toml").count(), 1, "{err}");
+    assert_eq!(err.matches("No such file").count(), 1, "{err}");
+}
+
 /// Starts a long recording run, waits until its `.partial` file holds `bytes`, then sends `signal`.
 fn interrupted_run(signal: &str, label: &str) -> (std::process::Output, std::path::PathBuf) {
     let dir = std::env::temp_dir().join(format!("uwbsim-cli-{}-{label}", std::process::id()));

@@ -1,5 +1,6 @@
 //! The `uwbsim` command line: argument parsing and the subcommands. The binary is a thin wrapper.
 
+mod bench;
 mod paper;
 mod replay;
 mod run;
@@ -38,6 +39,9 @@ pub enum Command {
     Merge(study::MergeArgs),
     /// Compare the channel model with real measured UWB data (../shared/data).
     Validate(validate::ValidateArgs),
+    /// Time repeated runs of a world (default: the bundled hall_follow) with every estimator: link
+    /// evaluations per second and simulated seconds per wall second, best, p10, median and p90.
+    Bench(bench::BenchArgs),
 }
 
 /// Runs a parsed command, writing its report to `out`.
@@ -49,5 +53,6 @@ pub fn run(cli: Cli, out: &mut dyn Write) -> anyhow::Result<()> {
         Command::Study(args) => study::run(&args, out),
         Command::Merge(args) => study::merge(&args, out),
         Command::Validate(args) => validate::run(&args, out),
+        Command::Bench(args) => bench::run(&args, out),
     }
 }

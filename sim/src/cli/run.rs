@@ -42,11 +42,16 @@ pub struct RunArgs {
     pub no_record: bool,
 }
 
-pub(super) fn run(args: &RunArgs, out: &mut dyn Write) -> anyhow::Result<()> {
-    let scenario = match &args.world {
+/// The scenario at `path`, or the bundled default world.
+pub(super) fn load_world(path: Option<&Path>) -> anyhow::Result<Scenario> {
+    Ok(match path {
         Some(path) => Scenario::load(path)?,
         None => Scenario::from_text(DEFAULT_WORLD.to_string(), Path::new(DEFAULT_WORLD_NAME))?,
-    };
+    })
+}
+
+pub(super) fn run(args: &RunArgs, out: &mut dyn Write) -> anyhow::Result<()> {
+    let scenario = load_world(args.world.as_deref())?;
     let seed = args.seed.unwrap_or(scenario.config.seed);
     let duration = args.duration.unwrap_or(scenario.config.duration_s);
     if !(duration.is_finite() && duration > 0.0) {
