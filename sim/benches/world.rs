@@ -89,40 +89,6 @@ fn warehouse_links(c: &mut Criterion) {
         )
     });
 
-    // The same 1400 exchanges (the run's slot times, anchors and walk), each the world advanced to
-    // its instant and the channel evaluated: link evaluations alone, without the estimators and
-    // the run's bookkeeping.
-    let ranging = &s.config.ranging;
-    let anchors = s.config.robot.anchors.len();
-    let (period, slot) = (1.0 / ranging.update_rate_hz, ranging.slot_s(anchors));
-    let schedule: Vec<(usize, f64)> = (0..(35.0 / period).round() as usize)
-        .flat_map(|u| (0..anchors).map(move |k| (k, u as f64 * period + k as f64 * slot)))
-        .collect();
-    assert_eq!(schedule.len(), 1400);
-    let mounts = Mounts::of(&s);
-    group.bench_function("links_only_35s", |b| {
-        b.iter_batched(
-            || {
-                let world = World::build(&s).expect("world");
-                let channel = channel_of(&s);
-                let mut rng = stream_rng(1, 0, 1);
-                let devices = Devices::draw(channel.params(), anchors, &mut rng);
-                (world, channel, devices, rng)
-            },
-            |(mut world, mut channel, mut devices, mut rng)| {
-                let mut sum = 0.0;
-                for &(k, t) in &schedule {
-                    world.advance_to(t);
-                    let poses = mounts.link(&world, k);
-                    let outcome = channel.exchange(&world, k, &poses, t, &mut devices, &mut rng);
-                    sum += outcome.range_m.unwrap_or(0.0);
-                }
-                (black_box(sum), world, channel)
-            },
-            criterion::BatchSize::LargeInput,
-        )
-    });
-
     for (label, t) in [("los_t5s", 5.0), ("hard_nlos_t27s", 27.0)] {
         let mut world = World::build(&s).expect("world");
         let poses = poses_at(&mut world, &s, t);
