@@ -188,24 +188,74 @@ impl Reflector {
         }
     }
 
-    /// One reflector per mesh triangle of at least [`MIN_REFLECTOR_AREA_M2`].
+    /// One reflector per planar face of a triangle mesh. Two triangles that share an edge, lie in one
+    /// plane, face the same way and together make a convex quadrilateral are one face: a box side
+    /// or a shelf top is one physical face however it was triangulated, and the Fresnel-zone limits
+    /// ([`MIN_REFLECTOR_AREA_M2`], [`MIN_REFLECTOR_WIDTH_M`]) are about that face. Each triangle is
+    /// paired at most once, greedily in index order; the others are faces of their own. Faces below
+    /// the limits are left out; indices naming a missing vertex are skipped.
     pub fn mesh_faces(
         vertices: &[Point3<f64>],
         indices: &[[u32; 3]],
         object: ObjectId,
     ) -> Vec<Self> {
-        indices
-            .iter()
-            .filter_map(|t| {
-                let [a, b, c] = t.map(|i| vertices.get(i as usize).copied());
-                let (a, b, c) = (a?, b?, c?);
-                let n = (b - a).cross(&(c - a));
-                let area = n.norm() / 2.0;
-                let longest = (b - a).norm().max((c - b).norm()).max((a - c).norm());
-                (area >= MIN_REFLECTOR_AREA_M2 && 2.0 * area / longest >= MIN_REFLECTOR_WIDTH_M)
-                    .then(|| Self::polygon(vec![a, b, c], Unit::new_normalize(n), object))
-            })
-            .collect()
+        let corners = |t: &[u32; 3]| -> Option<[Point3<f64>; 3]> {
+            let [a, b, c] = t.map(|i| vertices.get(i as usize).copied());
+            Some([a?, b?, c?])
+        };
+        let edge = |u: u32, v: u32| (u.min(v), u.max(v));
+        let mut by_edge: std::collections::HashMap<(u32, u32), Vec<usize>> =
+            std::collections::HashMap::new();
+        for (k, t) in indices.iter().enumerate() {
+            for e in 0..3 {
+                by_edge
+                    .entry(edge(t[(e + 1) % 3], t[(e + 2) % 3]))
+                    .or_default()
+                    .push(k);
+            }
+        }
+        let mut used = vec![false; indices.len()];
+        let mut faces = Vec::new();
+        for (k, t) in indices.iter().enumerate() {
+            if used[k] {
+                continue;
+            }
+            used[k] = true;
+            let Some(triangle) = corners(t) else {
+                continue;
+            };
+            // The first free triangle across one of k's edges that makes a face with it.
+            let quad = (0..3).find_map(|e| {
+                let (u, v) = (t[(e + 1) % 3], t[(e + 2) % 3]);
+                by_edge.get(&edge(u, v))?.iter().find_map(|&j| {
+                    if used[j] {
+                        return None;
+                    }
+                    let other = indices[j];
+                    // Its third vertex, and the shared edge run v → u in it (same facing).
+                    let q = (0..3).find(|&f| other[f] != u && other[f] != v)?;
+                    let runs_back = other[(q + 1) % 3] == v && other[(q + 2) % 3] == u;
+                    let quad = [t[e], u, other[q], v].map(|i| vertices.get(i as usize).copied());
+                    let quad = [quad[0]?, quad[1]?, quad[2]?, quad[3]?];
+                    (runs_back && one_convex_face(&quad)).then_some((j, quad))
+                })
+            });
+            let polygon = match quad {
+                Some((j, quad)) => {
+                    used[j] = true;
+                    quad.to_vec()
+                }
+                None => triangle.to_vec(),
+            };
+            let [a, b, c] = triangle;
+            let n = (b - a).cross(&(c - a));
+            if polygon_area(&polygon) >= MIN_REFLECTOR_AREA_M2
+                && polygon_width(&polygon) >= MIN_REFLECTOR_WIDTH_M
+            {
+                faces.push(Self::polygon(polygon, Unit::new_normalize(n), object));
+            }
+        }
+        faces
     }
 
     /// Axis-aligned bounds of the face (the floor: everything).
@@ -330,6 +380,56 @@ impl Reflector {
     }
 }
 
+/// How far a quadrilateral's fourth vertex may be off the plane of the first three, relative to its
+/// size, for it to be one face: rounding of the mesh's coordinates, not a fold.
+const COPLANAR_TOLERANCE: f64 = 1e-9;
+
+/// True if `quad` (vertices in order) is planar, strictly convex and turns one way, with every edge
+/// at least [`MIN_REFLECTOR_WIDTH_M`] long: the shape a face's point test and its bounds margin
+/// ([`BOUNDS_MARGIN_M`]) are argued for.
+fn one_convex_face(quad: &[Point3<f64>; 4]) -> bool {
+    let edge = |i: usize| quad[(i + 1) % 4] - quad[i];
+    let normal = edge(0).cross(&edge(1));
+    let size = (0..4).map(|i| edge(i).norm()).fold(0.0, f64::max);
+    let Some(normal) = Unit::try_new(normal, 1e-12 * size * size) else {
+        return false;
+    };
+    let flat = (quad[3] - quad[0]).dot(&normal).abs() <= COPLANAR_TOLERANCE * size;
+    let long_edges = (0..4).all(|i| edge(i).norm() >= MIN_REFLECTOR_WIDTH_M);
+    let convex =
+        (0..4).all(|i| edge(i).cross(&edge((i + 1) % 4)).dot(&normal) > 1e-9 * size * size);
+    flat && long_edges && convex
+}
+
+/// Area of a planar convex polygon (vertices in order), m².
+fn polygon_area(polygon: &[Point3<f64>]) -> f64 {
+    let origin = polygon[0];
+    let sum = polygon
+        .windows(2)
+        .skip(1)
+        .map(|w| (w[0] - origin).cross(&(w[1] - origin)))
+        .fold(Vector3::zeros(), |s, c| s + c);
+    sum.norm() / 2.0
+}
+
+/// Width of a planar convex polygon, m: its least extent across, which is attained across one of
+/// its edges (the rotating-calipers theorem), so the least over edges of the farthest vertex from
+/// the edge's line. For a triangle, its height over the longest edge.
+fn polygon_width(polygon: &[Point3<f64>]) -> f64 {
+    let n = polygon.len();
+    (0..n)
+        .map(|i| {
+            let (a, b) = (polygon[i], polygon[(i + 1) % n]);
+            let along = b - a;
+            let length = along.norm();
+            polygon
+                .iter()
+                .map(|v| (v - a).cross(&along).norm() / length)
+                .fold(0.0, f64::max)
+        })
+        .fold(f64::INFINITY, f64::min)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -360,8 +460,134 @@ mod tests {
         );
     }
 
-    /// The bounds test only ever rejects points `contains` rejects too: random triangles and boxes
-    /// of the sizes that reflect, random points of their planes near and far.
+    /// The 8 corners of a box (numbered by bits: x 1, y 2, z 4) and its 12 triangles, wound
+    /// counter-clockwise seen from outside, as `worlds/assets/make_assets.py` writes them.
+    fn triangulated_box(
+        pose: &Isometry3<f64>,
+        half: &Vector3<f64>,
+    ) -> (Vec<Point3<f64>>, Vec<[u32; 3]>) {
+        let corners = (0..8)
+            .map(|b| {
+                let sign = |bit: u32| if b & bit != 0 { 1.0 } else { -1.0 };
+                pose * Point3::new(sign(1) * half.x, sign(2) * half.y, sign(4) * half.z)
+            })
+            .collect();
+        let triangles = vec![
+            [0, 4, 6],
+            [0, 6, 2],
+            [1, 3, 7],
+            [1, 7, 5],
+            [0, 1, 5],
+            [0, 5, 4],
+            [2, 6, 7],
+            [2, 7, 3],
+            [0, 2, 3],
+            [0, 3, 1],
+            [4, 5, 7],
+            [4, 7, 6],
+        ];
+        (corners, triangles)
+    }
+
+    /// A box's faces are the same whether it comes as a box or as a triangulated mesh: six faces,
+    /// each of the side's area and outward normal, giving the same reflection points (to rounding),
+    /// and the same faces left out when a side is narrower than a Fresnel zone.
+    #[test]
+    fn a_triangulated_box_reflects_as_the_box() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        let mut found = 0;
+        for half in [
+            Vector3::new(0.5, 1.0, 1.5),
+            Vector3::new(6.0, 0.55, 0.025),
+            Vector3::new(0.04, 0.04, 1.5),
+        ] {
+            let pose = Isometry3::new(Vector3::new(1.0, -2.0, 0.5), Vector3::new(0.3, -0.2, 1.1));
+            let boxed = Reflector::box_faces(&pose, &half, 0);
+            let (corners, triangles) = triangulated_box(&pose, &half);
+            let meshed = Reflector::mesh_faces(&corners, &triangles, 0);
+            assert_eq!(meshed.len(), boxed.len(), "{half:?}");
+            for m in &meshed {
+                let twin = boxed
+                    .iter()
+                    .find(|b| b.normal.dot(&m.normal) > 1.0 - 1e-12)
+                    .expect("a box face with the mesh face's normal");
+                let Face::Polygon(v) = &m.face else { panic!() };
+                assert_eq!(v.len(), 4);
+                assert!(
+                    (polygon_area(v)
+                        - polygon_area(match &twin.face {
+                            Face::Polygon(w) => w,
+                            Face::Plane => panic!(),
+                        }))
+                    .abs()
+                        < 1e-9
+                );
+            }
+            for _ in 0..4000 {
+                let end = |rng: &mut rand_chacha::ChaCha8Rng| {
+                    Point3::new(
+                        rng.random_range(-4.0..4.0),
+                        rng.random_range(-4.0..4.0),
+                        rng.random_range(-4.0..4.0),
+                    )
+                };
+                let (a, t) = (end(&mut rng), end(&mut rng));
+                let points = |faces: &[Reflector]| -> Vec<Point3<f64>> {
+                    faces
+                        .iter()
+                        .filter_map(|f| f.reflection_point(&a, &t))
+                        .collect()
+                };
+                let (from_box, from_mesh) = (points(&boxed), points(&meshed));
+                assert_eq!(from_box.len(), from_mesh.len(), "{a:?} {t:?}");
+                for p in &from_mesh {
+                    assert!(from_box.iter().any(|q| (p - q).norm() < 1e-9), "{p:?}");
+                }
+                found += from_mesh.len();
+            }
+        }
+        assert!(found > 500, "{found}");
+    }
+
+    /// Triangles that share an edge but not a plane (a fold), or face opposite ways, stay apart.
+    #[test]
+    fn folded_or_opposed_triangles_are_not_merged() {
+        let v = [
+            Point3::new(0.0, 0.0, 0.0),
+            Point3::new(1.0, 0.0, 0.0),
+            Point3::new(1.0, 1.0, 0.0),
+            Point3::new(0.0, 1.0, 0.0),
+            Point3::new(0.0, 1.0, 0.3),
+        ];
+        let corners = |faces: &[Reflector]| -> Vec<usize> {
+            faces
+                .iter()
+                .map(|f| match &f.face {
+                    Face::Polygon(v) => v.len(),
+                    Face::Plane => 0,
+                })
+                .collect()
+        };
+        // flat square: one face of four corners
+        assert_eq!(
+            corners(&Reflector::mesh_faces(&v, &[[0, 1, 2], [0, 2, 3]], 0)),
+            [4]
+        );
+        // the second triangle lifted at one corner: two faces
+        assert_eq!(
+            corners(&Reflector::mesh_faces(&v, &[[0, 1, 2], [0, 2, 4]], 0)),
+            [3, 3]
+        );
+        // the second triangle wound the other way (facing down): two faces
+        assert_eq!(
+            corners(&Reflector::mesh_faces(&v, &[[0, 1, 2], [0, 3, 2]], 0)),
+            [3, 3]
+        );
+    }
+
+    /// The bounds test only ever rejects points `contains` rejects too: random triangles, boxes and
+    /// triangulated boxes of the sizes that reflect, random points of their planes near and far.
     #[test]
     fn points_outside_the_bounds_are_off_the_face() {
         use rand::{Rng, SeedableRng};
@@ -375,13 +601,23 @@ mod tests {
                     rng.random_range(-r..r),
                 )
             };
-            let faces = if k % 2 == 0 {
+            let faces = if k % 3 == 0 {
                 let v = [
                     point(&mut rng, 5.0),
                     point(&mut rng, 5.0),
                     point(&mut rng, 5.0),
                 ];
                 Reflector::mesh_faces(&v, &[[0, 1, 2]], 0)
+            } else if k % 3 == 1 {
+                // A triangulated box: its faces are merged triangle pairs.
+                let half = Vector3::new(
+                    rng.random_range(0.05..3.0),
+                    rng.random_range(0.05..3.0),
+                    rng.random_range(0.05..3.0),
+                );
+                let pose = Isometry3::new(point(&mut rng, 5.0).coords, point(&mut rng, 3.0).coords);
+                let (corners, triangles) = triangulated_box(&pose, &half);
+                Reflector::mesh_faces(&corners, &triangles, 0)
             } else {
                 let half = Vector3::new(
                     rng.random_range(0.05..3.0),
