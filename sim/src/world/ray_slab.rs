@@ -184,4 +184,28 @@ mod tests {
         // Both outcomes were exercised.
         assert!(agreed[0] > 1000 && agreed[1] > 1000, "{agreed:?}");
     }
+
+    /// A direction component so small that its reciprocal is infinite: slab distances of
+    /// 0 · ∞ = NaN, where only parry's own steps are sure to agree.
+    #[test]
+    fn agrees_with_parry_when_a_reciprocal_is_infinite() {
+        let tiny = 1e-310; // subnormal: 1 / tiny overflows
+        assert!((1.0 / tiny as f64).is_infinite());
+        let aabb = Aabb::new(Vector::new(0.0, -1.0, -1.0), Vector::new(2.0, 1.0, 1.0));
+        let mut answers = [0usize; 2];
+        for origin_x in [-1.0, 0.0, 1.0, 2.0, 3.0] {
+            for dir in [
+                Vector::new(tiny, 0.2, 1.0),
+                Vector::new(-tiny, 0.3, 1.0),
+                Vector::new(tiny, 1.0, 0.0),
+            ] {
+                // On the box's x faces exactly (0 and 2) the slab distance is 0 · ∞.
+                let ray = Ray::new(Vector::new(origin_x, -0.5, -2.0), dir);
+                let want = aabb.intersects_local_ray(&ray, 10.0);
+                assert_eq!(RaySlab::new(&ray, 10.0).hits(&aabb), want, "{ray:?}");
+                answers[want as usize] += 1;
+            }
+        }
+        assert!(answers[0] > 0 && answers[1] > 0, "{answers:?}");
+    }
 }
