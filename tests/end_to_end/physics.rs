@@ -388,3 +388,77 @@ fn a_radio_too_weak_to_range_at_1_m_runs_uncalibrated_and_says_so() {
     assert!(out.contains("initial calibration failed"), "{out}");
     assert!(out.contains("100.0 % lost"), "{out}");
 }
+
+/// The poses of every anchor's link at the last update of a run `duration_s` long, and the run's
+/// world at that instant.
+fn still_links(world_file: &str, duration_s: f64) -> (uwb_sim::run::Simulation, Vec<LinkPoses>) {
+    struct Poses(Vec<LinkPoses>);
+    impl uwb_sim::run::Observer for Poses {
+        fn link(&mut self, l: &uwb_sim::channel::LinkOutcome, p: &LinkPoses) {
+            if self.0.len() <= l.anchor {
+                self.0.resize(l.anchor + 1, *p);
+            }
+            self.0[l.anchor] = *p;
+        }
+        fn update(&mut self, _: &uwb_sim::run::UpdateResult, _: &World) {}
+    }
+    let s = Scenario::load(&repo().join("worlds").join(world_file)).unwrap();
+    let mut sim = uwb_sim::run::Simulation::new(&s, 1).unwrap();
+    let mut poses = Poses(Vec::new());
+    sim.run(duration_s, &mut poses);
+    (sim, poses.0)
+}
+
+/// A link held still (the world's state and both poses the same to the bit, as for the calibration's
+/// tag) is evaluated once and then repeated: every outcome is the one a fresh channel gives, with the
+/// same draws on the stream, whatever the link's class (repeated or not).
+#[test]
+fn a_link_held_still_gives_what_fresh_evaluations_give() {
+    let mut classes = std::collections::BTreeSet::new();
+    for (world_file, at_s) in [
+        ("warehouse.toml", 5.0),
+        ("warehouse.toml", 27.0),
+        ("warehouse.toml", 16.5),
+        ("office.toml", 15.7),
+        ("hall_follow.toml", 10.0),
+        ("crowd.toml", 6.0),
+    ] {
+        let (sim, poses) = still_links(world_file, at_s);
+        let s = sim.scenario();
+        let mut kept = Channel::for_scenario(&s.config);
+        let draw = || {
+            let mut rng = stream_rng(1, 0, 1);
+            let devices = Devices::draw(kept.params(), poses.len(), &mut rng);
+            (rng, devices)
+        };
+        let ((mut rng_kept, mut dev_kept), (mut rng_fresh, mut dev_fresh)) = (draw(), draw());
+        for k in 0..30 {
+            for (i, p) in poses.iter().enumerate() {
+                let t = at_s + 0.01 * k as f64;
+                let again = kept.exchange(sim.world(), i, p, t, &mut dev_kept, &mut rng_kept);
+                let fresh = Channel::for_scenario(&s.config).exchange(
+                    sim.world(),
+                    i,
+                    p,
+                    t,
+                    &mut dev_fresh,
+                    &mut rng_fresh,
+                );
+                assert_eq!(
+                    again, fresh,
+                    "{world_file} at {at_s} s, exchange {k}, anchor {i}"
+                );
+                classes.insert(fresh.class);
+            }
+        }
+    }
+    for class in [
+        LinkClass::Los,
+        LinkClass::SoftNlos,
+        LinkClass::BodyBlocked,
+        LinkClass::HardNlos,
+        LinkClass::Lost,
+    ] {
+        assert!(classes.contains(&class), "{class:?} not met: {classes:?}");
+    }
+}

@@ -225,6 +225,73 @@ struct Candidate {
     crossed: Vec<(MaterialId, f64)>,
 }
 
+/// The first path of an exchange and what follows from it before the clocks run.
+#[derive(Debug, Clone)]
+struct FirstPath {
+    path: Candidate,
+    power_dbm: f64,
+    antenna_m: f64,
+    level_bias_m: f64,
+    jitter_per_reception_s: Option<f64>,
+    /// True if finding it drew nothing on the random stream and searched no reflections.
+    repeatable: bool,
+}
+
+impl FirstPath {
+    /// Stands for a lost exchange in [`Channel::remember_still`]: nothing to repeat.
+    const UNREPEATABLE: FirstPath = FirstPath {
+        path: Candidate {
+            class: LinkClass::Lost,
+            length_m: 0.0,
+            penetration_m: 0.0,
+            body_m: 0.0,
+            loss_db: 0.0,
+            at_anchor: Vector3::new(0.0, 0.0, 0.0),
+            at_tag: Vector3::new(0.0, 0.0, 0.0),
+            crossed: Vec::new(),
+        },
+        power_dbm: 0.0,
+        antenna_m: 0.0,
+        level_bias_m: 0.0,
+        jitter_per_reception_s: None,
+        repeatable: false,
+    };
+}
+
+/// What an exchange's first path depends on: the world's state and, once the world's state is the
+/// one of the anchor's last exchange, the two antennas' poses, as bits.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+struct StillKey {
+    world: (u64, u64),
+    /// `None` while the world's state differs from the last exchange's: a moving run then pays for
+    /// no more than the world's id.
+    poses: Option<[u64; 14]>,
+}
+
+impl StillKey {
+    /// Matches no exchange: no world has this id.
+    const NONE: StillKey = StillKey {
+        world: (u64::MAX, u64::MAX),
+        poses: None,
+    };
+
+    /// True if both keys name the same world state and poses.
+    fn repeats(&self, other: &StillKey) -> bool {
+        self.poses.is_some() && self == other
+    }
+}
+
+fn pose_bits(poses: &LinkPoses) -> [u64; 14] {
+    let mut bits = [0; 14];
+    for (k, pose) in [&poses.anchor, &poses.tag].into_iter().enumerate() {
+        let (t, q) = (pose.translation.vector, pose.rotation.coords);
+        for (i, v) in [t.x, t.y, t.z, q.x, q.y, q.z, q.w].into_iter().enumerate() {
+            bits[7 * k + i] = v.to_bits();
+        }
+    }
+    bits
+}
+
 /// The channel of a run: its parameters and its scratch space.
 #[derive(Debug, Clone)]
 pub struct Channel {
@@ -244,6 +311,9 @@ pub struct Channel {
     /// True when `crossings` were not traced for the current exchange (its direct path was known to be
     /// blocked without them).
     crossings_untraced: bool,
+    /// Per anchor, the key of its last exchange and, when the same key came twice in a row and
+    /// drew nothing, its first path (see [`Channel::remember_still`]). A cache only.
+    still: Vec<(StillKey, Option<FirstPath>)>,
 }
 
 impl Channel {
@@ -271,6 +341,7 @@ impl Channel {
             blockers: Vec::new(),
             direct_blockers: Vec::new(),
             crossings_untraced: false,
+            still: Vec::new(),
         }
     }
 
@@ -306,48 +377,6 @@ impl Channel {
         let a = Point3::from(poses.anchor.translation.vector);
         let tag = Point3::from(poses.tag.translation.vector);
         let true_range_m = (tag - a).norm();
-
-        let direct = self.direct_path(world, anchor, &a, &tag, rng);
-        let (budget, dropouts) = (self.params.link_budget, self.params.dropouts);
-        let (anchor_antenna, tag_antenna) = (self.params.anchor_antenna, self.params.tag_antenna);
-        let power = |c: &Candidate| {
-            let g_anchor =
-                anchor_antenna.gain_dbi(&(poses.anchor.rotation.inverse() * c.at_anchor));
-            let g_tag = tag_antenna.gain_dbi(&(poses.tag.rotation.inverse() * c.at_tag));
-            budget.received_power_dbm(c.length_m, g_anchor, g_tag, c.loss_db)
-        };
-        let detected = |p: f64| !dropouts || budget.is_detected(p);
-
-        let mut best: Option<(Candidate, f64)> = direct.map(|c| {
-            let p = power(&c);
-            (c, p)
-        });
-        let direct_usable = best.as_ref().is_some_and(|(_, p)| detected(*p));
-        if !direct_usable && self.params.reflections {
-            // Candidates come shortest first; the search stops once a detected path arrives no later
-            // than the next candidate's bare geometric length (excesses only add).
-            let mut consider = |c: Candidate| -> Option<f64> {
-                let p = power(&c);
-                let arrival = |x: &Candidate| x.length_m + x.penetration_m + x.body_m;
-                let better = match &best {
-                    None => true,
-                    Some((b, bp)) => match (detected(p), detected(*bp)) {
-                        (true, false) => true,
-                        (true, true) => arrival(&c) < arrival(b),
-                        (false, false) => p > *bp,
-                        (false, true) => false,
-                    },
-                };
-                if better {
-                    best = Some((c, p));
-                }
-                best.as_ref()
-                    .filter(|(_, bp)| detected(*bp))
-                    .map(|(b, _)| arrival(b))
-            };
-            self.reflected_paths(world, anchor, &a, &tag, rng, &mut consider);
-        }
-
         let lost = |power_dbm: f64, crossed: Vec<(MaterialId, f64)>| LinkOutcome {
             anchor,
             t,
@@ -359,27 +388,28 @@ impl Channel {
             crossed,
             path_length_m: 0.0,
         };
-        let Some((path, power_dbm)) = best else {
-            return lost(f64::NEG_INFINITY, self.opaque_crossed(world, &a, &tag));
+        let key = self.still_key(anchor, world, poses);
+        let first = match self.still_path(anchor, &key) {
+            Some(first) => first,
+            None => match self.first_path(world, anchor, poses, &a, &tag, rng) {
+                Ok(first) => {
+                    self.remember_still(anchor, key, &first);
+                    first
+                }
+                Err((power_dbm, crossed)) => {
+                    self.remember_still(anchor, key, &FirstPath::UNREPEATABLE);
+                    return lost(power_dbm, crossed);
+                }
+            },
         };
-        if !detected(power_dbm) {
-            return lost(power_dbm, path.crossed);
-        }
-
-        // Antenna group delays towards the path at both ends, each in its own frame.
-        let antenna_m = self
-            .params
-            .anchor_antenna
-            .group_delay_m(&(poses.anchor.rotation.inverse() * path.at_anchor))
-            + self
-                .params
-                .tag_antenna
-                .group_delay_m(&(poses.tag.rotation.inverse() * path.at_tag));
-        let level_bias_m = self
-            .params
-            .level_bias
-            .as_ref()
-            .map_or(0.0, |t| t.bias_m(power_dbm));
+        let FirstPath {
+            path,
+            power_dbm,
+            antenna_m,
+            level_bias_m,
+            jitter_per_reception_s,
+            ..
+        } = first;
         let reflection_m = path.length_m - true_range_m;
         let one_way_m = path.length_m + path.penetration_m + path.body_m + antenna_m + level_bias_m;
 
@@ -392,7 +422,13 @@ impl Channel {
         let (tag_clock, tag_t) = &mut devices.tag;
         tag_clock.advance(t - *tag_t, &clock, rng);
         *tag_t = t;
-        let jitter = self.jitter(power_dbm, rng);
+        let jitter: [f64; 3] = match jitter_per_reception_s {
+            Some(sd) => std::array::from_fn(|_| {
+                let z: f64 = StandardNormal.sample(rng);
+                z * sd
+            }),
+            None => [0.0; 3],
+        };
         let outcome = twr::exchange(
             &self.timing,
             &devices.tag.0,
@@ -439,22 +475,144 @@ impl Channel {
         }
     }
 
-    /// Per-reception timestamp jitter, seconds, scaled so the range noise has the SD of the noise
-    /// model: SS-TWR averages 2 receptions (range noise c·(j0 + j1)/2), DS-TWR ≈ c·(j0 + 2j1 + j2)/4
-    /// (factors derived in [`twr`]).
-    fn jitter(&self, power_dbm: f64, rng: &mut impl Rng) -> [f64; 3] {
-        let Some(noise) = &self.params.noise else {
-            return [0.0; 3];
+    /// The first detected path of anchor `anchor`'s exchange and what follows from it before the
+    /// clocks run, or, when none is detected, the received power and crossed materials of the lost
+    /// exchange.
+    #[allow(clippy::type_complexity)]
+    #[inline(always)]
+    fn first_path(
+        &mut self,
+        world: &World,
+        anchor: usize,
+        poses: &LinkPoses,
+        a: &Point3<f64>,
+        tag: &Point3<f64>,
+        rng: &mut impl Rng,
+    ) -> Result<FirstPath, (f64, Vec<(MaterialId, f64)>)> {
+        let direct = self.direct_path(world, anchor, a, tag, rng);
+        let (budget, dropouts) = (self.params.link_budget, self.params.dropouts);
+        let (anchor_antenna, tag_antenna) = (self.params.anchor_antenna, self.params.tag_antenna);
+        let power = |c: &Candidate| {
+            let g_anchor =
+                anchor_antenna.gain_dbi(&(poses.anchor.rotation.inverse() * c.at_anchor));
+            let g_tag = tag_antenna.gain_dbi(&(poses.tag.rotation.inverse() * c.at_tag));
+            budget.received_power_dbm(c.length_m, g_anchor, g_tag, c.loss_db)
         };
-        let range_sd = noise.sd_at(power_dbm);
-        let per_reception = match self.timing.scheme {
-            TwrScheme::SsTwr => range_sd * std::f64::consts::SQRT_2,
-            TwrScheme::DsTwr => range_sd * 4.0 / 6f64.sqrt(),
-        } / SPEED_OF_LIGHT;
-        std::array::from_fn(|_| {
-            let z: f64 = StandardNormal.sample(rng);
-            z * per_reception
+        let detected = |p: f64| !dropouts || budget.is_detected(p);
+
+        let mut best: Option<(Candidate, f64)> = direct.map(|c| {
+            let p = power(&c);
+            (c, p)
+        });
+        let direct_usable = best.as_ref().is_some_and(|(_, p)| detected(*p));
+        if !direct_usable && self.params.reflections {
+            // Candidates come shortest first; the search stops once a detected path arrives no later
+            // than the next candidate's bare geometric length (excesses only add).
+            let mut consider = |c: Candidate| -> Option<f64> {
+                let p = power(&c);
+                let arrival = |x: &Candidate| x.length_m + x.penetration_m + x.body_m;
+                let better = match &best {
+                    None => true,
+                    Some((b, bp)) => match (detected(p), detected(*bp)) {
+                        (true, false) => true,
+                        (true, true) => arrival(&c) < arrival(b),
+                        (false, false) => p > *bp,
+                        (false, true) => false,
+                    },
+                };
+                if better {
+                    best = Some((c, p));
+                }
+                best.as_ref()
+                    .filter(|(_, bp)| detected(*bp))
+                    .map(|(b, _)| arrival(b))
+            };
+            self.reflected_paths(world, anchor, a, tag, rng, &mut consider);
+        }
+
+        let Some((path, power_dbm)) = best else {
+            return Err((f64::NEG_INFINITY, self.opaque_crossed(world, a, tag)));
+        };
+        if !detected(power_dbm) {
+            return Err((power_dbm, path.crossed));
+        }
+
+        // Antenna group delays towards the path at both ends, each in its own frame.
+        let antenna_m = self
+            .params
+            .anchor_antenna
+            .group_delay_m(&(poses.anchor.rotation.inverse() * path.at_anchor))
+            + self
+                .params
+                .tag_antenna
+                .group_delay_m(&(poses.tag.rotation.inverse() * path.at_tag));
+        let level_bias_m = self
+            .params
+            .level_bias
+            .as_ref()
+            .map_or(0.0, |t| t.bias_m(power_dbm));
+        // Only a path across a body draws on the stream before the clocks (the body model's
+        // stochastic part), and only a reflection search does more than the direct path's trace.
+        let repeatable = direct_usable && path.class != LinkClass::BodyBlocked;
+        Ok(FirstPath {
+            jitter_per_reception_s: self.jitter_per_reception_s(power_dbm),
+            path,
+            power_dbm,
+            antenna_m,
+            level_bias_m,
+            repeatable,
         })
+    }
+
+    /// The first path remembered for anchor `anchor`'s last exchange, if the world and both poses
+    /// are the same to the bit as then and finding it drew nothing on the stream: the same
+    /// computation on the same bits would give the same result.
+    fn still_path(&self, anchor: usize, key: &StillKey) -> Option<FirstPath> {
+        match self.still.get(anchor)? {
+            (k, Some(first)) if k.repeats(key) => Some(first.clone()),
+            _ => None,
+        }
+    }
+
+    /// The key of anchor `anchor`'s exchange now.
+    fn still_key(&self, anchor: usize, world: &World, poses: &LinkPoses) -> StillKey {
+        let world_state = world.state_id();
+        let same_world = self
+            .still
+            .get(anchor)
+            .is_some_and(|(last, _)| last.world == world_state);
+        StillKey {
+            world: world_state,
+            poses: same_world.then(|| pose_bits(poses)),
+        }
+    }
+
+    /// Remembers the key of anchor `anchor`'s exchange, and its first path when the same key came
+    /// twice in a row: a link held still (the calibration's tag) repeats from its third exchange on,
+    /// while a moving one never pays for more than the key.
+    fn remember_still(&mut self, anchor: usize, key: StillKey, first: &FirstPath) {
+        if self.still.len() <= anchor {
+            self.still
+                .resize_with(anchor + 1, || (StillKey::NONE, None));
+        }
+        let slot = &mut self.still[anchor];
+        let again = slot.0.repeats(&key);
+        slot.1 = (again && first.repeatable).then(|| first.clone());
+        slot.0 = key;
+    }
+
+    /// Per-reception timestamp jitter SD, seconds, scaled so the range noise has the SD of the noise
+    /// model: SS-TWR averages 2 receptions (range noise c·(j0 + j1)/2), DS-TWR ≈ c·(j0 + 2j1 + j2)/4
+    /// (factors derived in [`twr`]). `None` without a noise model (nothing is drawn then).
+    fn jitter_per_reception_s(&self, power_dbm: f64) -> Option<f64> {
+        let noise = self.params.noise.as_ref()?;
+        let range_sd = noise.sd_at(power_dbm);
+        Some(
+            match self.timing.scheme {
+                TwrScheme::SsTwr => range_sd * std::f64::consts::SQRT_2,
+                TwrScheme::DsTwr => range_sd * 4.0 / 6f64.sqrt(),
+            } / SPEED_OF_LIGHT,
+        )
     }
 
     /// Materials of the opaque objects on the direct path `a → t` (for a lost link's record).

@@ -145,6 +145,9 @@ struct Mover {
 /// decide, so a box a hair too large costs nothing and one a hair too tight could lose a grazing hit.
 const STATIC_AABB_MARGIN_M: f64 = 1e-3;
 
+/// Source of [`World::instance`].
+static NEXT_INSTANCE: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+
 /// Index into [`World::movers`] of the robot; the person is next, then the pedestrians in order.
 const ROBOT: usize = 0;
 /// Index into [`World::movers`] of the followed person.
@@ -188,6 +191,8 @@ pub struct World {
     materials: MaterialTable,
     floor: MaterialId,
     time: f64,
+    /// Unique to this world among those built by this process (see [`World::state_id`]).
+    instance: u64,
 }
 
 impl std::fmt::Debug for World {
@@ -242,6 +247,7 @@ impl World {
             materials: materials.clone(),
             floor: materials.id("concrete").unwrap_or(MaterialId(0)),
             time: 0.0,
+            instance: NEXT_INSTANCE.fetch_add(1, std::sync::atomic::Ordering::Relaxed),
         };
         let human = materials.id("human").unwrap_or(MaterialId(0));
         let robot_path = trajectory_of(&config.robot.path, FieldPath::key("robot").then("path"))?;
@@ -552,6 +558,13 @@ impl World {
     /// Current simulated time, s.
     pub fn time(&self) -> f64 {
         self.time
+    }
+
+    /// Names the world's present state: equal ids, equal worlds. Everything in a world but its
+    /// caches is set when it is built and by [`World::advance_to`], which places every mover at its
+    /// trajectory's pose for the time, so the world and its time name the state.
+    pub fn state_id(&self) -> (u64, u64) {
+        (self.instance, self.time.to_bits())
     }
 
     fn pose_of(&self, mover: usize) -> Isometry3<f64> {

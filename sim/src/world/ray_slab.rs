@@ -189,8 +189,8 @@ mod tests {
     /// 0 · ∞ = NaN, where only parry's own steps are sure to agree.
     #[test]
     fn agrees_with_parry_when_a_reciprocal_is_infinite() {
-        let tiny = 1e-310; // subnormal: 1 / tiny overflows
-        assert!((1.0 / tiny as f64).is_infinite());
+        let tiny: f64 = 1e-310; // subnormal: 1 / tiny overflows
+        assert!((1.0 / tiny).is_infinite());
         let aabb = Aabb::new(Vector::new(0.0, -1.0, -1.0), Vector::new(2.0, 1.0, 1.0));
         let mut answers = [0usize; 2];
         for origin_x in [-1.0, 0.0, 1.0, 2.0, 3.0] {
