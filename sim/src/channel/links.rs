@@ -237,27 +237,6 @@ struct FirstPath {
     repeatable: bool,
 }
 
-impl FirstPath {
-    /// Stands for a lost exchange in [`Channel::remember_still`]: nothing to repeat.
-    const UNREPEATABLE: FirstPath = FirstPath {
-        path: Candidate {
-            class: LinkClass::Lost,
-            length_m: 0.0,
-            penetration_m: 0.0,
-            body_m: 0.0,
-            loss_db: 0.0,
-            at_anchor: Vector3::new(0.0, 0.0, 0.0),
-            at_tag: Vector3::new(0.0, 0.0, 0.0),
-            crossed: Vec::new(),
-        },
-        power_dbm: 0.0,
-        antenna_m: 0.0,
-        level_bias_m: 0.0,
-        jitter_per_reception_s: None,
-        repeatable: false,
-    };
-}
-
 /// What an exchange's first path depends on: the world's state and, once the world's state is the
 /// one of the anchor's last exchange, the two antennas' poses, as bits.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -393,11 +372,11 @@ impl Channel {
             Some(first) => first,
             None => match self.first_path(world, anchor, poses, &a, &tag, rng) {
                 Ok(first) => {
-                    self.remember_still(anchor, key, &first);
+                    self.remember_still(anchor, key, Some(&first));
                     first
                 }
                 Err((power_dbm, crossed)) => {
-                    self.remember_still(anchor, key, &FirstPath::UNREPEATABLE);
+                    self.remember_still(anchor, key, None);
                     return lost(power_dbm, crossed);
                 }
             },
@@ -479,7 +458,6 @@ impl Channel {
     /// clocks run, or, when none is detected, the received power and crossed materials of the lost
     /// exchange.
     #[allow(clippy::type_complexity)]
-    #[inline(always)]
     fn first_path(
         &mut self,
         world: &World,
@@ -587,17 +565,17 @@ impl Channel {
         }
     }
 
-    /// Remembers the key of anchor `anchor`'s exchange, and its first path when the same key came
-    /// twice in a row: a link held still (the calibration's tag) repeats from its third exchange on,
-    /// while a moving one never pays for more than the key.
-    fn remember_still(&mut self, anchor: usize, key: StillKey, first: &FirstPath) {
+    /// Remembers the key of anchor `anchor`'s exchange, and its first path (`None`: it was lost)
+    /// when the same key came twice in a row: a link held still (the calibration's tag) repeats from
+    /// its third exchange on, while a moving one never pays for more than the key.
+    fn remember_still(&mut self, anchor: usize, key: StillKey, first: Option<&FirstPath>) {
         if self.still.len() <= anchor {
             self.still
                 .resize_with(anchor + 1, || (StillKey::NONE, None));
         }
         let slot = &mut self.still[anchor];
         let again = slot.0.repeats(&key);
-        slot.1 = (again && first.repeatable).then(|| first.clone());
+        slot.1 = first.filter(|f| again && f.repeatable).cloned();
         slot.0 = key;
     }
 

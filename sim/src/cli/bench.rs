@@ -51,11 +51,7 @@ impl Observer for Count {
 
 pub(super) fn run(args: &BenchArgs, out: &mut dyn Write) -> anyhow::Result<()> {
     let scenario = super::run::load_world(args.world.as_deref())?;
-    let seed = args.seed.unwrap_or(scenario.config.seed);
-    let duration = args.duration.unwrap_or(scenario.config.duration_s);
-    if !(duration.is_finite() && duration > 0.0) {
-        anyhow::bail!("--duration must be > 0 seconds (got {duration})");
-    }
+    let (seed, duration) = super::run::seed_and_duration(&scenario, args.seed, args.duration)?;
     if args.runs == 0 {
         anyhow::bail!("--runs must be at least 1");
     }

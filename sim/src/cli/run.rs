@@ -50,13 +50,22 @@ pub(super) fn load_world(path: Option<&Path>) -> anyhow::Result<Scenario> {
     })
 }
 
-pub(super) fn run(args: &RunArgs, out: &mut dyn Write) -> anyhow::Result<()> {
-    let scenario = load_world(args.world.as_deref())?;
-    let seed = args.seed.unwrap_or(scenario.config.seed);
-    let duration = args.duration.unwrap_or(scenario.config.duration_s);
+/// `--seed` and `--duration`, or the scenario's own.
+pub(super) fn seed_and_duration(
+    scenario: &Scenario,
+    seed: Option<u64>,
+    duration: Option<f64>,
+) -> anyhow::Result<(u64, f64)> {
+    let duration = duration.unwrap_or(scenario.config.duration_s);
     if !(duration.is_finite() && duration > 0.0) {
         anyhow::bail!("--duration must be > 0 seconds (got {duration})");
     }
+    Ok((seed.unwrap_or(scenario.config.seed), duration))
+}
+
+pub(super) fn run(args: &RunArgs, out: &mut dyn Write) -> anyhow::Result<()> {
+    let scenario = load_world(args.world.as_deref())?;
+    let (seed, duration) = seed_and_duration(&scenario, args.seed, args.duration)?;
     let mut sim = Simulation::new(&scenario, seed)
         .with_context(|| format!("{}: building the simulation", scenario.file.display()))?;
     let csv = match &args.csv {

@@ -508,19 +508,24 @@ mod tests {
             let meshed = Reflector::mesh_faces(&corners, &triangles, 0);
             assert_eq!(meshed.len(), boxed.len(), "{half:?}");
             for m in &meshed {
-                let twin = boxed
-                    .iter()
-                    .find(|b| b.normal.dot(&m.normal) > 1.0 - 1e-12)
-                    .expect("a box face with the mesh face's normal");
+                assert!(
+                    boxed.iter().any(|b| b.normal.dot(&m.normal) > 1.0 - 1e-12),
+                    "no box face has the mesh face's normal {:?}",
+                    m.normal
+                );
+                // The side across box axis i is 2·half[u] × 2·half[v] (u, v the other two axes).
+                let local = pose.rotation.inverse() * m.normal.into_inner();
+                let axis = local.iamax();
+                let side = 4.0 * half[(axis + 1) % 3] * half[(axis + 2) % 3];
                 let Face::Polygon(v) = &m.face else { panic!() };
                 assert_eq!(v.len(), 4);
                 assert!(
-                    (polygon_area(v)
-                        - polygon_area(match &twin.face {
-                            Face::Polygon(w) => w,
-                            Face::Plane => panic!(),
-                        }))
-                    .abs()
+                    (polygon_area(v) - side).abs() < 1e-9,
+                    "{} vs {side}",
+                    polygon_area(v)
+                );
+                assert!(
+                    (polygon_width(v) - 2.0 * half[(axis + 1) % 3].min(half[(axis + 2) % 3])).abs()
                         < 1e-9
                 );
             }
