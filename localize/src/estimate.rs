@@ -1,6 +1,6 @@
 //! What an estimator returns.
 
-use crate::math::Point3;
+use crate::math::{Matrix2, Point3};
 use crate::observation::rms_residual;
 use crate::{AnchorLayout, LocalizeError, RangeFrame};
 
@@ -17,6 +17,12 @@ pub struct Estimate {
     pub rms_residual: f64,
     /// Number of ranges in the frame that `rms_residual` was computed over.
     pub ranges_used: usize,
+    /// Covariance of the horizontal position (x, y), m², from methods that have one (the nonlinear
+    /// least squares from its geometry and range noise, the tracking filter from its state).
+    pub covariance: Option<Matrix2>,
+    /// Horizontal dilution of precision of the anchors that answered, from methods that compute it: the
+    /// position SD per metre of range SD.
+    pub dop: Option<f64>,
 }
 
 impl Estimate {
@@ -34,6 +40,8 @@ impl Estimate {
                 position,
                 rms_residual,
                 ranges_used,
+                covariance: None,
+                dop: None,
             })
         } else {
             Err(LocalizeError::DegenerateGeometry(

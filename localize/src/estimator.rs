@@ -1,6 +1,6 @@
 //! The one capability every localizer shares.
 
-use crate::{Estimate, LocalizeError, RangeFrame};
+use crate::{Estimate, LocalizeError, Odometry, RangeFrame};
 
 /// Turns a frame of ranges into a position estimate.
 ///
@@ -12,10 +12,19 @@ use crate::{Estimate, LocalizeError, RangeFrame};
 pub trait Estimator {
     /// Estimates the tag position from one frame of ranges.
     fn estimate(&mut self, frame: &RangeFrame) -> Result<Estimate, LocalizeError>;
+
+    /// The robot's motion since the previous increment, given before the frame whose ranges it spans.
+    /// Estimators that keep no state in the robot frame ignore it (the default).
+    fn odometry(&mut self, odometry: &Odometry) -> Result<(), LocalizeError> {
+        odometry.validate()
+    }
 }
 
 impl<E: Estimator + ?Sized> Estimator for Box<E> {
     fn estimate(&mut self, frame: &RangeFrame) -> Result<Estimate, LocalizeError> {
         (**self).estimate(frame)
+    }
+    fn odometry(&mut self, odometry: &Odometry) -> Result<(), LocalizeError> {
+        (**self).odometry(odometry)
     }
 }

@@ -15,6 +15,17 @@
 //!   radial correction (Eq. 12) and the iterative complementary filter ([`ComplementaryFilter`], Eq. 13–15),
 //!   with every stage observable through [`ComponentWise::stages`].
 //!
+//! And methods beyond the paper:
+//!
+//! - [`NonlinearLs`]: Levenberg–Marquardt on the range residuals from the linear fix, with the geometry's
+//!   dilution of precision and covariance; degenerate geometry is refused, not returned as a far fix;
+//! - [`RangeEkf`]: a constant-velocity EKF in the robot frame, one χ²-gated, Huber-robust update per
+//!   range at its own exchange time, optional per-anchor bias states, RX−FP NLOS weighting and
+//!   ego-motion from [`Odometry`];
+//! - [`RtsSmoother`]: the Rauch–Tung–Striebel smoother over that filter, offline ([`Smoother`]).
+//!
+//! [`registry`] names every method once and builds one from a name and parameters.
+//!
 //! ```
 //! use uwb_localize::{AnchorLayout, Estimator, LeastSquares, RangeFrame};
 //! use nalgebra::Point3;
@@ -37,9 +48,12 @@ mod layout;
 pub mod ls;
 pub mod math;
 mod mhb;
+pub mod nlls;
 mod observation;
+pub mod registry;
 mod rwls;
 mod subset_solver;
+pub mod tracking;
 
 pub use component_wise::{
     Calibration, CalibrationPoint, ComplementaryFilter, ComponentWise, Stages,
@@ -47,8 +61,11 @@ pub use component_wise::{
 pub use error::LocalizeError;
 pub use estimate::Estimate;
 pub use estimator::Estimator;
-pub use frame::RangeFrame;
+pub use frame::{Odometry, RangeFrame, SignalLevels};
 pub use layout::{AnchorLayout, MAX_ANCHORS};
 pub use ls::{LeastSquares, paper_closed_form};
 pub use mhb::{ModifiedHyperbolic, Triple};
+pub use nlls::{NllsParams, NonlinearLs};
+pub use registry::{Built, EstimatorSpec, ParamValue, Setup};
+pub use tracking::{EkfParams, RangeEkf, RangeVerdict, RtsSmoother, Smoother};
 pub use rwls::ResidualWeighted;

@@ -13,3 +13,5 @@ pub type Vector3 = nalgebra::Vector3<Real>;
 pub type Point2 = nalgebra::Point2<Real>;
 /// A displacement in the anchors' plane.
 pub type Vector2 = nalgebra::Vector2<Real>;
+/// A 2 × 2 matrix (covariances in the anchors' plane).
+pub type Matrix2 = nalgebra::Matrix2<Real>;

@@ -1,7 +1,7 @@
 //! The shipped worlds load, run, and behave as their descriptions say.
 
 use uwb_sim::channel::LinkClass;
-use uwb_sim::run::{ESTIMATORS, FrameGroup, Observer, RunReport, Simulation, UpdateResult};
+use uwb_sim::run::{FrameGroup, Observer, RunReport, Simulation, UpdateResult};
 use uwb_sim::scenario::Scenario;
 
 use crate::common::repo;
@@ -24,13 +24,13 @@ fn run(
     }
     let scenario = Scenario::load(&repo().join("worlds").join(name)).unwrap();
     let mut sim = Simulation::new(&scenario, seed).unwrap();
-    let mut c = Counter(RunReport::default(), Default::default());
+    let mut c = Counter(RunReport::for_methods(sim.method_names()), Default::default());
     sim.run(duration.unwrap_or(scenario.config.duration_s), &mut c);
     (c.0, c.1)
 }
 
-fn method(name: &str) -> usize {
-    ESTIMATORS.iter().position(|m| *m == name).unwrap()
+fn method(report: &RunReport, name: &str) -> usize {
+    report.methods().iter().position(|m| m == name).unwrap()
 }
 
 /// `paper_square.toml` is the paper's simulation through the whole physics pipeline: with the ideal
@@ -43,12 +43,12 @@ fn paper_square_world_matches_the_paper() {
         let (report, classes) = run("paper_square.toml", seed, None);
         assert_eq!(classes.keys().collect::<Vec<_>>(), [&LinkClass::Los]);
         ls += report
-            .summary(FrameGroup::All, method("ls"))
+            .summary(FrameGroup::All, method(&report, "ls"))
             .unwrap()
             .mean_m
             / 5.0;
         proposed += report
-            .summary(FrameGroup::All, method("proposed"))
+            .summary(FrameGroup::All, method(&report, "proposed"))
             .unwrap()
             .mean_m
             / 5.0;
@@ -81,7 +81,7 @@ fn every_world_runs_and_shows_its_link_conditions() {
                 "{name}: no {c:?} link in {seen:?}"
             );
         }
-        for (m, estimator) in ESTIMATORS.iter().enumerate() {
+        for (m, estimator) in report.methods().iter().enumerate() {
             let s = report.summary(FrameGroup::All, m).unwrap();
             assert!(s.mean_m.is_finite() && s.n > 0, "{name}: {estimator}");
         }

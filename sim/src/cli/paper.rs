@@ -50,9 +50,11 @@ struct PathMm {
     ls: StatsMm,
     calibrated: StatsMm,
     radial: StatsMm,
-    icf: StatsMm,
+    proposed: StatsMm,
     rwls: StatsMm,
     mhb: StatsMm,
+    nlls: StatsMm,
+    ekf: StatsMm,
 }
 
 impl From<MethodStats> for PathMm {
@@ -61,9 +63,11 @@ impl From<MethodStats> for PathMm {
             ls: m.ls.into(),
             calibrated: m.calibrated.into(),
             radial: m.radial.into(),
-            icf: m.icf.into(),
+            proposed: m.proposed.into(),
             rwls: m.rwls.into(),
             mhb: m.mhb.into(),
+            nlls: m.nlls.into(),
+            ekf: m.ekf.into(),
         }
     }
 }
@@ -118,6 +122,18 @@ pub(super) fn run(args: &PaperArgs, out: &mut dyn Write) -> anyhow::Result<()> {
             "Table {method_table}. Proposed method against previous methods, {name} path"
         )?;
         write_table(out, &method_rows(&ours, &paper))?;
+        writeln!(out)?;
+        writeln!(
+            out,
+            "Beyond the paper, {name} path (the paper has no figures for these; Δ against its proposed method)"
+        )?;
+        write_table(
+            out,
+            &[
+                ("NLLS", ours.nlls, paper.proposed),
+                ("EKF", ours.ekf, paper.proposed),
+            ],
+        )?;
     }
     Ok(())
 }
@@ -129,7 +145,7 @@ fn stage_rows(ours: &MethodStats, paper: &PaperFigures) -> Vec<Row> {
         ("T   (LS)", ours.ls, paper.ls),
         ("T^C (calibrated)", ours.calibrated, paper.calibrated),
         ("T^R (radial)", ours.radial, paper.radial),
-        ("T^F (ICF)", ours.icf, paper.icf),
+        ("T^F (ICF)", ours.proposed, paper.proposed),
     ]
 }
 
@@ -138,7 +154,7 @@ fn method_rows(ours: &MethodStats, paper: &PaperFigures) -> Vec<Row> {
         ("M-HB", ours.mhb, paper.mhb),
         ("LS", ours.ls, paper.ls),
         ("RWLS", ours.rwls, paper.rwls),
-        ("Proposed method", ours.icf, paper.icf),
+        ("Proposed method", ours.proposed, paper.proposed),
     ]
 }
 

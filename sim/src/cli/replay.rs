@@ -9,9 +9,9 @@ use uwb_localize::Calibration;
 
 use crate::replay::input::{CsvLogOptions, RangeLog, read_csv_log, read_hanyang};
 use crate::replay::{
-    ReplayRecorder, read_recorded, replay_log, replay_recorded, select_estimators,
+    ReplayRecorder, default_log_specs, read_recorded, replay_log, replay_recorded,
+    select_estimators,
 };
-use crate::run::ESTIMATORS;
 
 /// Options of `uwbsim replay`.
 #[derive(Debug, Args)]
@@ -19,7 +19,8 @@ pub struct ReplayArgs {
     /// What to replay: an uwbsim recording (`.mcap`), a range log (`.csv`, with `--anchors`), or a
     /// Hanyang dynamic case folder (with `A<id>.csv` files and `trajectory.csv`).
     pub input: PathBuf,
-    /// Estimators to run, comma-separated (default: all of ls, rwls, mhb, proposed).
+    /// Estimators to run, comma-separated: built-in names (`uwbsim estimators` lists them) or a
+    /// recording's own (default: a recording's own estimators; every built-in for a log).
     #[arg(long, value_delimiter = ',')]
     pub estimators: Vec<String>,
     /// Record the replay's estimates and errors to this MCAP file.
@@ -93,7 +94,7 @@ fn load_calibration(path: Option<&Path>) -> anyhow::Result<Calibration> {
 fn open_recorder(
     out: Option<&Path>,
     input: &str,
-    methods: &[&'static str],
+    methods: &[String],
     anchors: &[nalgebra::Point3<f64>],
     tag_height_m: f64,
 ) -> anyhow::Result<Option<ReplayRecorder>> {
@@ -125,12 +126,12 @@ fn print_written(
 }
 
 pub(super) fn run(args: &ReplayArgs, out: &mut dyn Write) -> anyhow::Result<()> {
-    let selected = select_estimators(&args.estimators)?;
-    let methods: Vec<&'static str> = selected.iter().map(|&i| ESTIMATORS[i]).collect();
     let input = args.input.display().to_string();
     match classify(args)? {
         Input::Recording => {
             let run = read_recorded(&args.input)?;
+            let selected = select_estimators(&run.estimators, &args.estimators)?;
+            let methods: Vec<String> = selected.iter().map(|s| s.name.clone()).collect();
             if args.calibration.is_some() {
                 anyhow::bail!("--calibration: a recording replays with its own run's calibration");
             }
@@ -165,6 +166,8 @@ pub(super) fn run(args: &ReplayArgs, out: &mut dyn Write) -> anyhow::Result<()> 
             print_written(out, written)?;
         }
         Input::Log(log) => {
+            let selected = select_estimators(&default_log_specs(), &args.estimators)?;
+            let methods: Vec<String> = selected.iter().map(|s| s.name.clone()).collect();
             let calibration = load_calibration(args.calibration.as_deref())?;
             let calibrated = !calibration.points.is_empty();
             let mut recorder = open_recorder(
@@ -184,7 +187,7 @@ pub(super) fn run(args: &ReplayArgs, out: &mut dyn Write) -> anyhow::Result<()> 
                 log.anchor_names.join(" "),
                 log.tag_height_m
             )?;
-            if methods.contains(&"proposed") && !calibrated {
+            if methods.iter().any(|m| m == "proposed") && !calibrated {
                 writeln!(
                     out,
                     "proposed: no --calibration given, so its initial bias calibration is off"

@@ -40,6 +40,10 @@ pub struct RunArgs {
     /// Do not record.
     #[arg(long)]
     pub no_record: bool,
+    /// Estimators to feed, comma-separated: the world's own (its `estimators`) or built-in names
+    /// (default: the world's list, else every causal built-in).
+    #[arg(long, value_delimiter = ',')]
+    pub estimators: Vec<String>,
 }
 
 /// The scenario at `path`, or the bundled default world.
@@ -66,7 +70,9 @@ pub(super) fn seed_and_duration(
 pub(super) fn run(args: &RunArgs, out: &mut dyn Write) -> anyhow::Result<()> {
     let scenario = load_world(args.world.as_deref())?;
     let (seed, duration) = seed_and_duration(&scenario, args.seed, args.duration)?;
-    let mut sim = Simulation::new(&scenario, seed)
+    let specs = crate::run::select_specs(&scenario.estimator_specs(), &args.estimators)
+        .map_err(|e| anyhow::anyhow!("--estimators: {e}"))?;
+    let mut sim = Simulation::with_estimators(&scenario, seed, &specs)
         .with_context(|| format!("{}: building the simulation", scenario.file.display()))?;
     let csv = match &args.csv {
         Some(path) => Some(
@@ -87,8 +93,13 @@ pub(super) fn run(args: &RunArgs, out: &mut dyn Write) -> anyhow::Result<()> {
         Some(path) => {
             let info = RecordingInfo {
                 command_line: format!(
-                    "uwbsim run {} --seed {seed} --duration {duration}",
-                    scenario.file.display()
+                    "uwbsim run {} --seed {seed} --duration {duration}{}",
+                    scenario.file.display(),
+                    if args.estimators.is_empty() {
+                        String::new()
+                    } else {
+                        format!(" --estimators {}", args.estimators.join(","))
+                    }
                 ),
                 seed,
                 world_file: scenario.file.display().to_string(),
@@ -100,7 +111,7 @@ pub(super) fn run(args: &RunArgs, out: &mut dyn Write) -> anyhow::Result<()> {
         None => None,
     };
     let mut observer = CliObserver {
-        report: RunReport::default(),
+        report: RunReport::for_methods(sim.method_names()),
         csv,
         csv_error: None,
         materials: scenario.materials.clone(),

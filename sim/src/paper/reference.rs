@@ -17,7 +17,7 @@ pub struct PaperFigures {
     /// T̃^R.
     pub radial: ErrorStats,
     /// T̃^F (the proposed method).
-    pub icf: ErrorStats,
+    pub proposed: ErrorStats,
     /// RWLS.
     pub rwls: ErrorStats,
     /// M-HB.
@@ -31,7 +31,7 @@ pub fn paper_figures(path: ReferencePath) -> PaperFigures {
             ls: mm(703.3, 283.0, 1856.3, 32.1),
             calibrated: mm(360.2, 197.5, 1286.6, 3.7),
             radial: mm(239.5, 171.6, 1135.9, 4.8),
-            icf: mm(162.2, 107.8, 694.8, 4.5),
+            proposed: mm(162.2, 107.8, 694.8, 4.5),
             rwls: mm(623.9, 365.8, 2212.7, 7.0),
             mhb: mm(801.8, 588.1, 3334.1, 9.4),
         },
@@ -39,7 +39,7 @@ pub fn paper_figures(path: ReferencePath) -> PaperFigures {
             ls: mm(610.2, 235.9, 1453.1, 4.0),
             calibrated: mm(314.8, 162.0, 979.0, 15.1),
             radial: mm(212.8, 146.5, 849.3, 3.9),
-            icf: mm(143.3, 91.2, 552.9, 11.0),
+            proposed: mm(143.3, 91.2, 552.9, 11.0),
             rwls: mm(547.6, 312.7, 2031.7, 11.8),
             mhb: mm(686.1, 495.5, 2945.7, 3.8),
         },

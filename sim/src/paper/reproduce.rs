@@ -2,8 +2,9 @@
 
 use nalgebra::{Point3, Vector2};
 use uwb_localize::{
-    AnchorLayout, Calibration, CalibrationPoint, ComponentWise, Estimator, LeastSquares,
-    LocalizeError, ModifiedHyperbolic, RangeFrame, ResidualWeighted,
+    AnchorLayout, Calibration, CalibrationPoint, ComponentWise, EkfParams, Estimator, LeastSquares,
+    LocalizeError, ModifiedHyperbolic, NllsParams, NonlinearLs, RangeEkf, RangeFrame,
+    ResidualWeighted,
 };
 
 use super::{GaussianRangeChannel, ReferencePath};
@@ -111,11 +112,15 @@ pub struct MethodStats {
     /// T̃^R: after radial correction.
     pub radial: ErrorStats,
     /// T̃^F: after the ICF, the proposed method.
-    pub icf: ErrorStats,
+    pub proposed: ErrorStats,
     /// RWLS.
     pub rwls: ErrorStats,
     /// M-HB.
     pub mhb: ErrorStats,
+    /// Beyond the paper: nonlinear least squares.
+    pub nlls: ErrorStats,
+    /// Beyond the paper: the range EKF.
+    pub ekf: ErrorStats,
 }
 
 impl MethodStats {
@@ -128,9 +133,11 @@ impl MethodStats {
             ls: field(|m| m.ls)?,
             calibrated: field(|m| m.calibrated)?,
             radial: field(|m| m.radial)?,
-            icf: field(|m| m.icf)?,
+            proposed: field(|m| m.proposed)?,
             rwls: field(|m| m.rwls)?,
             mhb: field(|m| m.mhb)?,
+            nlls: field(|m| m.nlls)?,
+            ekf: field(|m| m.ekf)?,
         })
     }
 }
@@ -143,9 +150,9 @@ fn streams(path: ReferencePath) -> (u64, u64) {
     }
 }
 
-/// The six outputs of the paper's tables for one frame, as errors against the truth (metres), in the
-/// order ls, calibrated, radial, icf, rwls, mhb.
-pub type FrameErrors = [f64; 6];
+/// The six outputs of the paper's tables for one frame and the two estimators beyond it, as errors
+/// against the truth (metres), in the order ls, calibrated, radial, proposed, rwls, mhb, nlls, ekf.
+pub type FrameErrors = [f64; 8];
 
 /// The whole per-frame pipeline of the paper's comparison: simulated ranges in, every method's error out.
 #[derive(Debug, Clone)]
@@ -154,6 +161,8 @@ pub struct Pipeline<'a> {
     proposed: ComponentWise,
     rwls: ResidualWeighted,
     mhb: ModifiedHyperbolic,
+    nlls: NonlinearLs,
+    ekf: RangeEkf,
     true_ranges: Vec<f64>,
     frame: RangeFrame,
 }
@@ -166,6 +175,12 @@ impl<'a> Pipeline<'a> {
             proposed: ComponentWise::new(setup.layout.clone(), setup.tag_height, calibration)?,
             rwls: ResidualWeighted::new(setup.layout.clone(), setup.tag_height)?,
             mhb: ModifiedHyperbolic::paper(setup.layout.clone(), setup.tag_height)?,
+            nlls: NonlinearLs::planar(
+                setup.layout.clone(),
+                setup.tag_height,
+                NllsParams::default(),
+            )?,
+            ekf: RangeEkf::new(setup.layout.clone(), setup.tag_height, EkfParams::default())?,
             true_ranges: Vec::with_capacity(setup.layout.len()),
             frame: RangeFrame::default(),
         })
@@ -190,6 +205,8 @@ impl<'a> Pipeline<'a> {
             (stages.filtered - truth).norm(),
             planar_error(self.rwls.estimate(frame)?.position),
             planar_error(self.mhb.estimate(frame)?.position),
+            planar_error(self.nlls.estimate(frame)?.position),
+            planar_error(self.ekf.estimate(frame)?.position),
         ])
     }
 }
@@ -207,7 +224,7 @@ pub fn run_path(
     let mut pipeline = Pipeline::new(setup, calibration)?;
 
     let n = setup.estimates_per_path;
-    let mut errors: [Vec<f64>; 6] = std::array::from_fn(|_| Vec::with_capacity(n));
+    let mut errors: [Vec<f64>; 8] = std::array::from_fn(|_| Vec::with_capacity(n));
     for (t, truth) in path.samples(n, setup.speed) {
         for (list, e) in errors.iter_mut().zip(pipeline.step(t, truth, &mut rng)?) {
             list.push(e);
@@ -218,9 +235,11 @@ pub fn run_path(
         ls: stats(&errors[0])?,
         calibrated: stats(&errors[1])?,
         radial: stats(&errors[2])?,
-        icf: stats(&errors[3])?,
+        proposed: stats(&errors[3])?,
         rwls: stats(&errors[4])?,
         mhb: stats(&errors[5])?,
+        nlls: stats(&errors[6])?,
+        ekf: stats(&errors[7])?,
     })
 }
 

@@ -150,13 +150,17 @@ pub fn link_label(out: &mut String, link: &LinkOutcome) {
 /// The estimators of a run in the order `/metrics/error` writes them: by name, as the message's map
 /// ([`super::topics::ErrorMessage::methods`]) does.
 #[derive(Debug, Clone)]
-pub struct MethodOrder(Vec<(usize, &'static str)>);
+pub struct MethodOrder(Vec<(usize, String)>);
 
 impl MethodOrder {
     /// For estimates that come in the order of `methods`.
-    pub fn new(methods: &[&'static str]) -> Self {
-        let mut by_name: Vec<_> = methods.iter().copied().enumerate().collect();
-        by_name.sort_by_key(|(_, name)| *name);
+    pub fn new<S: AsRef<str>>(methods: &[S]) -> Self {
+        let mut by_name: Vec<_> = methods
+            .iter()
+            .map(|m| m.as_ref().to_string())
+            .enumerate()
+            .collect();
+        by_name.sort_by(|a, b| a.1.cmp(&b.1));
         Self(by_name)
     }
 }
@@ -183,7 +187,8 @@ pub fn errors_json(
     j.raw("},\"group\":");
     j.string(group);
     j.raw(",\"methods\":{");
-    for (k, &(i, name)) in methods.0.iter().enumerate() {
+    for (k, (i, name)) in methods.0.iter().enumerate() {
+        let i = *i;
         if k > 0 {
             j.raw(",");
         }
@@ -457,7 +462,7 @@ mod tests {
     use crate::record::convert::{point, pose as fg_pose, timestamp as fg_timestamp, transform};
     use crate::record::scene;
     use crate::record::topics;
-    use crate::run::{ESTIMATORS, Observer, Simulation, UpdateResult};
+    use crate::run::{Observer, Simulation, UpdateResult};
     use crate::scenario::Scenario;
     use crate::world::{ObjectKind, World};
 
@@ -549,6 +554,7 @@ mod tests {
         links: Vec<(LinkOutcome, LinkPoses)>,
         updates: usize,
         classes_seen: Vec<LinkClass>,
+        methods: Vec<String>,
     }
 
     impl Observer for Compare {
@@ -640,7 +646,7 @@ mod tests {
 
             ours.clear();
             let group = crate::record::group_of(&u.classes);
-            let order = MethodOrder::new(&ESTIMATORS);
+            let order = MethodOrder::new(&self.methods);
             errors_json(&mut ours, t, &u.truth_in_robot, group, &order, &u.estimates);
             let errors = topics::ErrorMessage {
                 t_s: t,
@@ -651,7 +657,8 @@ mod tests {
                 },
                 group: Cow::Borrowed(group),
                 // The map puts the methods in its own order.
-                methods: ESTIMATORS
+                methods: self
+                    .methods
                     .iter()
                     .zip(&u.estimates)
                     .map(|(name, e)| {
@@ -660,7 +667,7 @@ mod tests {
                             x_m: e.map(|p| p.x),
                             y_m: e.map(|p| p.y),
                         };
-                        (Cow::Borrowed(*name), error)
+                        (Cow::Owned(name.clone()), error)
                     })
                     .collect::<BTreeMap<_, _>>(),
             };
@@ -698,6 +705,7 @@ mod tests {
             links: Vec::new(),
             updates: 0,
             classes_seen: Vec::new(),
+            methods: sim.method_names(),
         };
         sim.run(seconds, &mut c);
         c

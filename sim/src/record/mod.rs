@@ -23,7 +23,7 @@ use nalgebra::Isometry3;
 
 use crate::channel::materials::MaterialTable;
 use crate::channel::{LinkClass, LinkOutcome, LinkPoses};
-use crate::run::{ESTIMATORS, Observer, RunProgress, Simulation, UpdateResult};
+use crate::run::{Observer, RunProgress, Simulation, UpdateResult};
 use crate::world::{ObjectKind, World};
 use encode::{MethodOrder, Poses, Stamp, UpdateEncoder, errors_json, pose_in_frame, ranges_json};
 use topics::frames;
@@ -89,6 +89,7 @@ struct Channels {
     truth: u16,
     ranges: u16,
     errors: u16,
+    odometry: u16,
     estimates: Vec<u16>,
 }
 
@@ -134,7 +135,8 @@ impl Recorder {
         let scene_dynamic = sink.protobuf_channel::<fg::SceneUpdate>(topics::SCENE_DYNAMIC)?;
         let scene_links = sink.protobuf_channel::<fg::SceneUpdate>(topics::SCENE_LINKS)?;
         let truth = sink.protobuf_channel::<fg::PoseInFrame>(topics::TRUTH_TAG)?;
-        let estimates = ESTIMATORS
+        let methods = sim.method_names();
+        let estimates = methods
             .iter()
             .map(|m| sink.protobuf_channel::<fg::PoseInFrame>(&topics::estimate(m)))
             .collect::<Result<Vec<_>, _>>()?;
@@ -143,7 +145,12 @@ impl Recorder {
         let errors = sink.json_channel(
             topics::ERRORS,
             "uwbsim.Errors",
-            &topics::errors_schema(&ESTIMATORS),
+            &topics::errors_schema(&methods),
+        )?;
+        let odometry = sink.json_channel(
+            topics::ODOMETRY,
+            "uwbsim.Odometry",
+            &topics::odometry_schema(),
         )?;
 
         let layout_json: Vec<[f64; 3]> = sim
@@ -170,7 +177,13 @@ impl Recorder {
                 ("anchors_json", serde_json::json!(layout_json).to_string()),
                 ("tag_height_m", sim.assumed_tag_height().to_string()),
                 ("calibration_json", calibration),
-                ("estimators", ESTIMATORS.join(",")),
+                ("estimators", methods.join(",")),
+                (
+                    "estimators_json",
+                    sim.estimator_specs()
+                        .and_then(|s| serde_json::to_string(s).ok())
+                        .unwrap_or_default(),
+                ),
             ],
         )?;
 
@@ -218,6 +231,7 @@ impl Recorder {
                 truth,
                 ranges,
                 errors,
+                odometry,
                 estimates,
             },
             encoder: UpdateEncoder::new(sim.robot_from_anchors(), pedestrians, &dynamic),
@@ -226,7 +240,7 @@ impl Recorder {
             update_links: Vec::with_capacity(anchors),
             pedestrians,
             pedestrian_poses: Vec::new(),
-            methods: MethodOrder::new(&ESTIMATORS),
+            methods: MethodOrder::new(&methods),
             last_t: 0.0,
             error: None,
         })
@@ -275,7 +289,21 @@ impl Recorder {
         let group = group_of(&u.classes);
         sink.write_with(c.errors, t, |b| {
             errors_json(b, t, &u.truth_in_robot, group, &self.methods, &u.estimates)
-        })
+        })?;
+        if let Some(o) = &u.odometry {
+            let message = topics::OdometryMessage {
+                t_s: o.t1,
+                t0_s: o.t0,
+                dx_m: o.dx,
+                dy_m: o.dy,
+                dyaw_rad: o.dyaw,
+            };
+            sink.write_with(c.odometry, t, |b| {
+                // A struct of five finite numbers always serializes.
+                let _ = serde_json::to_writer(&mut *b, &message);
+            })?;
+        }
+        Ok(())
     }
 
     /// The first error met while recording, if any (the run goes on without the recording).

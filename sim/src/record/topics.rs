@@ -26,6 +26,45 @@ pub const TRUTH_TAG: &str = "/truth/tag";
 pub const RANGES: &str = "/uwb/ranges";
 /// JSON, every update: each estimator's error.
 pub const ERRORS: &str = "/metrics/error";
+/// JSON, every update of a run: the robot's measured motion the estimators were given.
+pub const ODOMETRY: &str = "/robot/odometry";
+
+/// One `/robot/odometry` message: the robot's pose at `t_s` seen from its pose at `t0_s`, as its
+/// odometry measured it (noise included).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OdometryMessage {
+    /// End of the interval (the update's time), s.
+    pub t_s: f64,
+    /// Start of the interval, s.
+    pub t0_s: f64,
+    /// Forward translation, m.
+    pub dx_m: f64,
+    /// Leftward translation, m.
+    pub dy_m: f64,
+    /// Rotation about z, rad.
+    pub dyaw_rad: f64,
+}
+
+/// The JSON Schema of [`OdometryMessage`].
+pub fn odometry_schema() -> serde_json::Value {
+    let n = |d: &str| json!({ "type": "number", "description": d });
+    json!({
+        "$schema": "https://json-schema.org/draft/2020-12/schema",
+        "title": "uwbsim.Odometry",
+        "description": "The robot's measured motion over one update, in its frame at the interval's start.",
+        "type": "object",
+        "required": ["t_s", "t0_s", "dx_m", "dy_m", "dyaw_rad"],
+        "additionalProperties": false,
+        "properties": {
+            "t_s": n("end of the interval, s"),
+            "t0_s": n("start of the interval, s"),
+            "dx_m": n("forward translation, m"),
+            "dy_m": n("leftward translation, m"),
+            "dyaw_rad": n("rotation about z, rad")
+        }
+    })
+}
 
 /// foxglove.PoseInFrame in base_link, every update the method gave an estimate.
 pub fn estimate(method: &str) -> String {
@@ -230,7 +269,8 @@ pub fn ranges_schema() -> serde_json::Value {
 }
 
 /// JSON Schema of `/metrics/error`.
-pub fn errors_schema(methods: &[&str]) -> serde_json::Value {
+pub fn errors_schema<S: AsRef<str>>(methods: &[S]) -> serde_json::Value {
+    let names: Vec<&str> = methods.iter().map(AsRef::as_ref).collect();
     let method = json!({
         "type": "object",
         "additionalProperties": false,
@@ -243,7 +283,7 @@ pub fn errors_schema(methods: &[&str]) -> serde_json::Value {
     });
     let properties: serde_json::Map<String, serde_json::Value> = methods
         .iter()
-        .map(|m| (m.to_string(), method.clone()))
+        .map(|m| (m.as_ref().to_string(), method.clone()))
         .collect();
     json!({
         "$schema": "https://json-schema.org/draft/2020-12/schema",
@@ -266,7 +306,7 @@ pub fn errors_schema(methods: &[&str]) -> serde_json::Value {
             "methods": {
                 "type": "object",
                 "additionalProperties": false,
-                "required": methods,
+                "required": names,
                 "properties": properties
             }
         }

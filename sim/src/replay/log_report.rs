@@ -9,7 +9,7 @@ use crate::run::ErrorSummary;
 /// Accumulates a log replay.
 #[derive(Debug, Clone)]
 pub struct LogReport {
-    methods: Vec<&'static str>,
+    methods: Vec<String>,
     /// Per method: horizontal errors of the estimates that had truth.
     errors: Vec<Vec<f64>>,
     /// Per method: estimates given.
@@ -31,7 +31,7 @@ pub struct LogMethodSummary {
 
 impl LogReport {
     /// An empty report on `methods`.
-    pub fn new(methods: Vec<&'static str>) -> Self {
+    pub fn new(methods: Vec<String>) -> Self {
         let n = methods.len();
         Self {
             methods,
@@ -69,7 +69,7 @@ impl LogReport {
     }
 
     /// Method names, in report order.
-    pub fn methods(&self) -> &[&'static str] {
+    pub fn methods(&self) -> &[String] {
         &self.methods
     }
 
@@ -80,16 +80,22 @@ impl LogReport {
             "{} frames, {} with truth; horizontal (2-D) error against the truth",
             self.frames, self.frames_with_truth
         )?;
+        let labels: Vec<String> = self
+            .methods
+            .iter()
+            .map(|m| crate::run::report::table_label(m))
+            .collect();
+        let w = labels.iter().map(|l| l.len()).max().unwrap_or(0).max(10);
         writeln!(
             out,
-            "{:<10} {:>7} {:>9} {:>9} {:>9} {:>9} {:>9} {:>7}",
+            "{:<w$} {:>7} {:>9} {:>9} {:>9} {:>9} {:>9} {:>7}",
             "method", "fixes", "mean m", "RMSE m", "median m", "p95 m", "max m", "n"
         )?;
-        for (i, name) in self.methods.iter().enumerate() {
+        for (i, name) in labels.iter().enumerate() {
             match self.method(i) {
                 Some(m) => writeln!(
                     out,
-                    "{:<10} {:>7} {:>9.3} {:>9.3} {:>9.3} {:>9.3} {:>9.3} {:>7}",
+                    "{:<w$} {:>7} {:>9.3} {:>9.3} {:>9.3} {:>9.3} {:>9.3} {:>7}",
                     name,
                     self.fixes[i],
                     m.summary.mean_m,
@@ -101,10 +107,13 @@ impl LogReport {
                 )?,
                 None => writeln!(
                     out,
-                    "{:<10} {:>7} {:>9} {:>9} {:>9} {:>9} {:>9} {:>7}",
+                    "{:<w$} {:>7} {:>9} {:>9} {:>9} {:>9} {:>9} {:>7}",
                     name, self.fixes[i], "-", "-", "-", "-", "-", 0
                 )?,
             }
+        }
+        if labels.iter().any(|l| l.ends_with('+')) {
+            writeln!(out, "(+ beyond the paper's four methods)")?;
         }
         Ok(())
     }

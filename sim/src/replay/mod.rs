@@ -12,28 +12,24 @@ pub mod output;
 pub mod recorded;
 
 use nalgebra::Point3;
-use uwb_localize::{AnchorLayout, Calibration, Estimator, LocalizeError, RangeFrame};
+use uwb_localize::registry::{self, Built, EstimatorSpec, Setup};
+use uwb_localize::{AnchorLayout, Calibration, LocalizeError, Odometry, RangeFrame};
 
 pub use log_report::LogReport;
 pub use output::ReplayRecorder;
 pub use recorded::{RecordedRun, read_recorded};
 
 use crate::record::RecordError;
-use crate::run::{ESTIMATORS, RunReport, UpdateResult, estimators_for};
+use crate::run::{RunReport, UpdateResult};
 use input::RangeLog;
 
 /// Why a replay failed.
 #[derive(Debug, thiserror::Error)]
 pub enum ReplayError {
-    /// An estimator name that does not exist.
-    #[error("--estimators: unknown estimator {name:?} (known: {known})")]
-    UnknownEstimator {
-        /// The name given.
-        name: String,
-        /// The known names.
-        known: String,
-    },
-    /// The estimators refused the layout.
+    /// An estimator name that does not exist, or named twice.
+    #[error("--estimators: {0}")]
+    UnknownEstimator(String),
+    /// The estimators refused the layout, or a frame.
     #[error("{source}: {0}", source = .1)]
     Localize(LocalizeError, String),
     /// Writing the replay's recording failed.
@@ -41,75 +37,102 @@ pub enum ReplayError {
     Record(#[from] RecordError),
 }
 
-/// The estimators named in `names` (all of [`ESTIMATORS`] when empty), as indices into it, in the
-/// order of [`ESTIMATORS`].
-pub fn select_estimators(names: &[String]) -> Result<Vec<usize>, ReplayError> {
-    for name in names {
-        if !ESTIMATORS.contains(&name.as_str()) {
-            return Err(ReplayError::UnknownEstimator {
-                name: name.clone(),
-                known: ESTIMATORS.join(", "),
-            });
+/// The estimators a log replays through by default: every built-in, the offline smoother included.
+pub fn default_log_specs() -> Vec<EstimatorSpec> {
+    registry::KINDS
+        .iter()
+        .map(|k| EstimatorSpec::named(k.name))
+        .collect()
+}
+
+/// The specs called `names` among `available` (all of them when `names` is empty), else built-ins.
+pub fn select_estimators(
+    available: &[EstimatorSpec],
+    names: &[String],
+) -> Result<Vec<EstimatorSpec>, ReplayError> {
+    crate::run::select_specs(available, names).map_err(ReplayError::UnknownEstimator)
+}
+
+/// Every estimate of every frame ([frame][method]) by the estimators `specs`: causal ones frame by
+/// frame, offline ones over the whole log.
+fn estimate_all(
+    specs: &[EstimatorSpec],
+    setup: &Setup<'_>,
+    frames: &[RangeFrame],
+    odometry: &[Option<Odometry>],
+    source: &str,
+) -> Result<Vec<Vec<Option<Point3<f64>>>>, ReplayError> {
+    let fail = |e: LocalizeError| ReplayError::Localize(e, source.to_string());
+    registry::check_specs(specs).map_err(fail)?;
+    let mut out = vec![vec![None; specs.len()]; frames.len()];
+    for (m, spec) in specs.iter().enumerate() {
+        match registry::build(spec, setup).map_err(fail)? {
+            Built::Causal(mut e) => {
+                for (k, frame) in frames.iter().enumerate() {
+                    if let Some(Some(o)) = odometry.get(k) {
+                        e.odometry(o).map_err(fail)?;
+                    }
+                    out[k][m] = e.estimate(frame).ok().map(|est| est.position);
+                }
+            }
+            Built::Offline(mut s) => {
+                let results = s.smooth(frames, odometry).map_err(fail)?;
+                for (k, r) in results.into_iter().enumerate() {
+                    out[k][m] = r.ok().map(|est| est.position);
+                }
+            }
         }
     }
-    Ok((0..ESTIMATORS.len())
-        .filter(|&i| names.is_empty() || names.iter().any(|n| n == ESTIMATORS[i]))
-        .collect())
+    Ok(out)
 }
 
-/// The selected estimators on `layout`.
-fn build(
-    selected: &[usize],
-    layout: &AnchorLayout,
-    tag_height_m: f64,
-    calibration: Calibration,
-    source: &str,
-) -> Result<Vec<Box<dyn Estimator>>, ReplayError> {
-    let all = estimators_for(layout, tag_height_m, calibration)
-        .map_err(|e| ReplayError::Localize(e, source.to_string()))?;
-    Ok(all
-        .into_iter()
-        .enumerate()
-        .filter(|(i, _)| selected.contains(i))
-        .map(|(_, e)| e)
-        .collect())
+fn names(specs: &[EstimatorSpec]) -> Vec<String> {
+    specs.iter().map(|s| s.name.clone()).collect()
 }
 
-fn names(selected: &[usize]) -> Vec<&'static str> {
-    selected.iter().map(|&i| ESTIMATORS[i]).collect()
-}
-
-/// Re-estimates a recording: the same table as the run's when every estimator is selected.
+/// Re-estimates a recording: the same table as the run's when its own estimators are selected.
 pub fn replay_recorded(
     run: &RecordedRun,
-    selected: &[usize],
+    specs: &[EstimatorSpec],
     mut out: Option<&mut ReplayRecorder>,
 ) -> Result<RunReport, ReplayError> {
-    let mut estimators = build(
-        selected,
-        &run.layout,
-        run.tag_height_m,
-        run.calibration.clone(),
+    let frames: Vec<RangeFrame> = run
+        .updates
+        .iter()
+        .map(|u| {
+            RangeFrame::new(u.t_s, u.links.iter().map(|l| l.range_m).collect())
+                .with_times(u.links.iter().map(|l| l.t).collect())
+        })
+        .collect();
+    let odometry: Vec<Option<Odometry>> = run.updates.iter().map(|u| u.odometry).collect();
+    let estimates = estimate_all(
+        specs,
+        &Setup {
+            layout: &run.layout,
+            tag_height: run.tag_height_m,
+            calibration: &run.calibration,
+        },
+        &frames,
+        &odometry,
         &run.world_file,
     )?;
-    let mut report = RunReport::for_methods(names(selected));
+    let mut report = RunReport::for_methods(names(specs));
     let mut update = UpdateResult {
         t: 0.0,
         truth_in_robot: Point3::origin(),
         classes: Vec::new(),
-        estimates: vec![None; estimators.len()],
+        estimates: Vec::new(),
+        odometry: None,
     };
-    for u in &run.updates {
-        let frame = RangeFrame::new(u.t_s, u.links.iter().map(|l| l.range_m).collect());
+    for (u, estimates) in run.updates.iter().zip(estimates) {
         for l in &u.links {
             report.add_link(l);
         }
-        for (slot, e) in update.estimates.iter_mut().zip(&mut estimators) {
-            *slot = e.estimate(&frame).ok().map(|est| est.position);
-        }
+        update.estimates = estimates;
         update.t = u.t_s;
         update.truth_in_robot = u.truth_in_robot;
         update.classes = u.links.iter().map(|l| l.class).collect();
+        update.odometry = u.odometry;
         report.add_update(&update);
         if let Some(out) = out.as_deref_mut() {
             out.frame(&update, Some(u.truth_in_robot))?;
@@ -118,34 +141,37 @@ pub fn replay_recorded(
     Ok(report)
 }
 
-/// Runs the selected estimators on a log.
+/// Runs the estimators `specs` on a log.
 pub fn replay_log(
     log: &RangeLog,
-    selected: &[usize],
+    specs: &[EstimatorSpec],
     calibration: Calibration,
     mut out: Option<&mut ReplayRecorder>,
 ) -> Result<LogReport, ReplayError> {
     let layout = AnchorLayout::new(log.anchors.clone())
         .map_err(|e| ReplayError::Localize(e, log.source.clone()))?;
-    let mut estimators = build(
-        selected,
-        &layout,
-        log.tag_height_m,
-        calibration,
+    let frames: Vec<RangeFrame> = log.frames.iter().map(|f| f.range_frame()).collect();
+    let estimates = estimate_all(
+        specs,
+        &Setup {
+            layout: &layout,
+            tag_height: log.tag_height_m,
+            calibration: &calibration,
+        },
+        &frames,
+        &[],
         &log.source,
     )?;
-    let mut report = LogReport::new(names(selected));
+    let mut report = LogReport::new(names(specs));
     let mut update = UpdateResult {
         t: 0.0,
         truth_in_robot: Point3::origin(),
         classes: Vec::new(),
-        estimates: vec![None; estimators.len()],
+        estimates: Vec::new(),
+        odometry: None,
     };
-    for f in &log.frames {
-        let frame = RangeFrame::new(f.t_s, f.ranges.clone());
-        for (slot, e) in update.estimates.iter_mut().zip(&mut estimators) {
-            *slot = e.estimate(&frame).ok().map(|est| est.position);
-        }
+    for (f, estimates) in log.frames.iter().zip(estimates) {
+        update.estimates = estimates;
         update.t = f.t_s;
         update.truth_in_robot = f.truth_in_robot.unwrap_or_else(Point3::origin);
         report.add(&update.estimates, f.truth_in_robot);

@@ -27,7 +27,7 @@ impl ReplayRecorder {
     pub fn create(
         target: &Path,
         input: &str,
-        methods: Vec<&'static str>,
+        methods: Vec<String>,
         anchors: &[Point3<f64>],
         tag_height_m: f64,
     ) -> Result<Self, RecordError> {

@@ -4,11 +4,12 @@
 use std::path::Path;
 
 use nalgebra::Point3;
-use uwb_localize::{AnchorLayout, Calibration};
+use uwb_localize::registry::EstimatorSpec;
+use uwb_localize::{AnchorLayout, Calibration, Odometry};
 
 use crate::channel::{ErrorComponents, LinkClass, LinkOutcome};
 use crate::record::read::{ReadError, Recording};
-use crate::record::topics::{self, ErrorMessage, RangesMessage};
+use crate::record::topics::{self, ErrorMessage, OdometryMessage, RangesMessage};
 
 /// Why a recording cannot be replayed.
 #[derive(Debug, thiserror::Error)]
@@ -37,6 +38,8 @@ pub struct RecordedUpdate {
     pub links: Vec<LinkOutcome>,
     /// True tag position in base_link.
     pub truth_in_robot: Point3<f64>,
+    /// The robot's measured motion the run's estimators were given before this update.
+    pub odometry: Option<Odometry>,
 }
 
 /// A recording ready to replay.
@@ -48,6 +51,8 @@ pub struct RecordedRun {
     pub tag_height_m: f64,
     /// The component-wise method's calibration.
     pub calibration: Calibration,
+    /// The run's estimators (those a replay reproduces by default).
+    pub estimators: Vec<EstimatorSpec>,
     /// Updates in time order.
     pub updates: Vec<RecordedUpdate>,
     /// Why the file ended early, for a recording whose run was killed.
@@ -90,6 +95,29 @@ pub fn read_recorded(path: &Path) -> Result<RecordedRun, RecordedError> {
     let calibration: Calibration = serde_json::from_str(meta("calibration_json")?)
         .map_err(|e| content("metadata calibration_json", e.to_string()))?;
 
+    // Recordings that list their estimators' specs replay them with their parameters; else by name.
+    let estimators: Vec<EstimatorSpec> = match recording.meta(topics::metadata::LOCALIZER, "estimators_json") {
+        Some(json) if !json.is_empty() => serde_json::from_str(json)
+            .map_err(|e| content("metadata estimators_json", e.to_string()))?,
+        _ => meta("estimators")?
+            .split(',')
+            .filter(|n| !n.is_empty())
+            .map(EstimatorSpec::named)
+            .collect(),
+    };
+    let mut odometry = std::collections::BTreeMap::new();
+    for (k, m) in recording.on_topic(topics::ODOMETRY).enumerate() {
+        let o: OdometryMessage = serde_json::from_slice(&m.data).map_err(|x| {
+            content(&format!("{} message {k}", topics::ODOMETRY), x.to_string())
+        })?;
+        odometry.insert(o.t_s.to_bits(), Odometry {
+            t0: o.t0_s,
+            t1: o.t_s,
+            dx: o.dx_m,
+            dy: o.dy_m,
+            dyaw: o.dyaw_rad,
+        });
+    }
     let ranges: Vec<_> = recording.on_topic(topics::RANGES).collect();
     let errors: Vec<_> = recording.on_topic(topics::ERRORS).collect();
     // A killed run can end between an update's two JSON messages: replay the updates that have both.
@@ -158,12 +186,14 @@ pub fn read_recorded(path: &Path) -> Result<RecordedRun, RecordedError> {
             t_s: r.t_s,
             links,
             truth_in_robot: Point3::new(e.truth_m.x, e.truth_m.y, e.truth_m.z),
+            odometry: odometry.get(&r.t_s.to_bits()).copied(),
         });
     }
     Ok(RecordedRun {
         layout,
         tag_height_m,
         calibration,
+        estimators,
         updates,
         truncated: recording.truncated.clone(),
         world_file: recording

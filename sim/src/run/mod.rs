@@ -2,18 +2,21 @@
 //! channel, every update feeds every estimator, and the errors are summarised.
 
 mod csv;
-mod report;
+mod estimators;
+pub mod report;
 
 use std::f64::consts::PI;
 
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector2, Vector3};
 use rand::Rng;
+use rand_distr::{Distribution, StandardNormal};
+use uwb_localize::registry::{EstimatorSpec, Setup};
 use uwb_localize::{
-    AnchorLayout, Calibration, CalibrationPoint, ComponentWise, Estimator, LeastSquares,
-    LocalizeError, ModifiedHyperbolic, RangeFrame, ResidualWeighted, Triple,
+    AnchorLayout, Calibration, CalibrationPoint, LeastSquares, LocalizeError, Odometry, RangeFrame,
 };
 
 pub use csv::MeasurementCsv;
+pub use estimators::{NamedEstimator, build_causal, default_specs, select_specs};
 pub use report::{ErrorSummary, FrameGroup, LinkSummary, RunReport};
 
 use crate::channel::{Channel, Devices, LinkClass, LinkOutcome, LinkPoses};
@@ -27,10 +30,16 @@ mod streams {
     pub const CHANNEL: u64 = 1;
     pub const CALIBRATION: u64 = 2;
     pub const DROPOUTS: u64 = 3;
+    pub const ODOMETRY: u64 = 4;
 }
 
-/// The estimators every run feeds, by name, in report order.
-pub const ESTIMATORS: [&str; 4] = ["ls", "rwls", "mhb", "proposed"];
+/// Odometry noise of the simulated robot: wheel encoders that misjudge distance by 2 % (wheel radius
+/// and slip) and a MEMS gyro with 0.01 rad/s of white rate noise per update and a 1 % scale error.
+mod odometry_noise {
+    pub const DISTANCE_FRACTION: f64 = 0.02;
+    pub const YAW_RATE_SD: f64 = 0.01;
+    pub const YAW_SCALE_FRACTION: f64 = 0.01;
+}
 
 /// Why a run could not start.
 #[derive(Debug, thiserror::Error)]
@@ -54,6 +63,8 @@ pub struct UpdateResult {
     pub classes: Vec<LinkClass>,
     /// Each estimator's estimate in the robot frame (None when it had too few ranges).
     pub estimates: Vec<Option<Point3<f64>>>,
+    /// The robot's measured motion since the previous update, as the estimators were given it.
+    pub odometry: Option<Odometry>,
 }
 
 /// Receives what a run produces, as it happens (so outputs stream and memory stays bounded).
@@ -91,43 +102,6 @@ impl RunProgress {
     pub fn completed(&self) -> bool {
         self.updates == self.planned
     }
-}
-
-/// The estimators every run feeds, in [`ESTIMATORS`] order, on `layout` with the 2-D tag height and the
-/// component-wise method's calibration. Replay builds them with this too, so it reproduces a run.
-pub fn estimators_for(
-    layout: &AnchorLayout,
-    tag_height_m: f64,
-    calibration: Calibration,
-) -> Result<Vec<Box<dyn Estimator>>, LocalizeError> {
-    // M-HB's triple: the paper's (A3–A4, A1) on a four-anchor layout, else the first three anchors.
-    let triple = if layout.len() == 4 {
-        Triple {
-            first: 2,
-            second: 3,
-            arbiter: 0,
-        }
-    } else {
-        Triple {
-            first: 0,
-            second: 1,
-            arbiter: 2,
-        }
-    };
-    Ok(vec![
-        Box::new(LeastSquares::planar(layout.clone(), tag_height_m)?),
-        Box::new(ResidualWeighted::new(layout.clone(), tag_height_m)?),
-        Box::new(ModifiedHyperbolic::new(
-            layout.clone(),
-            tag_height_m,
-            triple,
-        )?),
-        Box::new(ComponentWise::new(
-            layout.clone(),
-            tag_height_m,
-            calibration,
-        )?),
-    ])
 }
 
 /// Where the anchors' and the tag's antennas are, in the frames that carry them.
@@ -169,9 +143,12 @@ pub struct Simulation {
     channel: Channel,
     devices: Devices,
     mounts: Mounts,
-    estimators: Vec<Box<dyn Estimator>>,
+    estimators: Vec<NamedEstimator>,
+    /// The specs the estimators were built from (`None` once a user set their own).
+    specs: Option<Vec<EstimatorSpec>>,
     channel_rng: SimRng,
     dropout_rng: SimRng,
+    odometry_rng: SimRng,
     tag_height: f64,
     layout: AnchorLayout,
     calibration: Calibration,
@@ -188,8 +165,19 @@ impl std::fmt::Debug for Simulation {
 }
 
 impl Simulation {
-    /// Builds everything for `scenario` with `seed`; calibrates the component-wise method first.
+    /// Builds everything for `scenario` with `seed` and the world's estimators (every causal built-in
+    /// when it names none); calibrates the component-wise method first.
     pub fn new(scenario: &Scenario, seed: u64) -> Result<Self, RunError> {
+        let specs = scenario.estimator_specs();
+        Self::with_estimators(scenario, seed, &specs)
+    }
+
+    /// As [`Simulation::new`] with the estimators `specs` (built-in kinds with parameters).
+    pub fn with_estimators(
+        scenario: &Scenario,
+        seed: u64,
+        specs: &[EstimatorSpec],
+    ) -> Result<Self, RunError> {
         let world = World::build(scenario)?;
         let config = &scenario.config;
         let channel = Channel::for_scenario(config);
@@ -219,8 +207,10 @@ impl Simulation {
             devices,
             mounts,
             estimators: Vec::new(),
+            specs: Some(specs.to_vec()),
             channel_rng: stream_rng(seed, 0, streams::CHANNEL),
             dropout_rng: stream_rng(seed, 0, streams::DROPOUTS),
+            odometry_rng: stream_rng(seed, 0, streams::ODOMETRY),
             tag_height,
             layout: layout.clone(),
             calibration: Calibration::none(),
@@ -238,7 +228,14 @@ impl Simulation {
             }
             Err(e) => return Err(e),
         };
-        sim.estimators = estimators_for(&layout, tag_height, calibration.clone())?;
+        sim.estimators = build_causal(
+            specs,
+            &Setup {
+                layout: &layout,
+                tag_height,
+                calibration: &calibration,
+            },
+        )?;
         sim.calibration = calibration;
         sim.layout = layout;
         Ok(sim)
@@ -304,7 +301,11 @@ impl Simulation {
             truth_in_robot: Point3::origin(),
             classes: vec![LinkClass::Lost; anchors],
             estimates: vec![None; self.estimators.len()],
+            odometry: None,
         };
+        frame.times = vec![0.0; anchors];
+        // Odometry spans from the previous frame's last exchange to this one's.
+        let mut odometry_from = (self.world.time(), self.world.world_from_robot());
         for u in 0..updates {
             if !observer.keep_going() {
                 return RunProgress {
@@ -338,6 +339,7 @@ impl Simulation {
                     outcome.components = Default::default();
                 }
                 frame.t = t;
+                frame.times[k] = t;
                 frame.ranges[k] = outcome.range_m;
                 update.classes[k] = outcome.class;
                 observer.link(&outcome, &poses);
@@ -345,17 +347,77 @@ impl Simulation {
             let robot_from_world = self.world.world_from_robot().inverse();
             let tag_world = self.world.world_from_person() * self.mounts.tag;
             let truth_in_robot = robot_from_world * Point3::from(tag_world.translation.vector);
+            let odometry = self.odometry(odometry_from, frame.t);
+            odometry_from = (frame.t, self.world.world_from_robot());
             for (slot, e) in update.estimates.iter_mut().zip(&mut self.estimators) {
-                *slot = e.estimate(&frame).ok().map(|est| est.position);
+                if let Some(o) = &odometry {
+                    // A valid increment (t1 > t0, finite) is never refused.
+                    let _ = e.estimator.odometry(o);
+                }
+                *slot = e.estimator.estimate(&frame).ok().map(|est| est.position);
             }
             update.t = frame.t;
             update.truth_in_robot = truth_in_robot;
+            update.odometry = odometry;
             observer.update(&update, &self.world);
         }
         RunProgress {
             updates,
             planned: updates,
         }
+    }
+
+    /// The robot's measured motion from `from` (time, world_from_robot) to now (time `t`), with the
+    /// noise of [`odometry_noise`]; `None` when no time passed. Draws from its own stream whatever the
+    /// estimators are, so adding or removing one changes no other output.
+    fn odometry(&mut self, from: (f64, Isometry3<f64>), t: f64) -> Option<Odometry> {
+        let (t0, pose0) = from;
+        let delta = pose0.inverse() * self.world.world_from_robot();
+        let dyaw = delta.rotation.euler_angles().2;
+        let n: [f64; 3] = std::array::from_fn(|_| StandardNormal.sample(&mut self.odometry_rng));
+        let (dx, dy) = (delta.translation.x, delta.translation.y);
+        let dt = t - t0;
+        if !(dt > 0.0) {
+            return None;
+        }
+        let scale = 1.0 + odometry_noise::DISTANCE_FRACTION * n[0];
+        Some(Odometry {
+            t0,
+            t1: t,
+            dx: dx * scale,
+            dy: dy * scale,
+            dyaw: dyaw * (1.0 + odometry_noise::YAW_SCALE_FRACTION * n[1])
+                + odometry_noise::YAW_RATE_SD * dt * n[2],
+        })
+    }
+
+    /// Replaces the estimators with `estimators` (for instance a library user's own `impl Estimator`
+    /// beside built-in ones); build them on [`Simulation::layout`], [`Simulation::assumed_tag_height`]
+    /// and [`Simulation::calibration`]. Names must be valid ([`uwb_localize::registry::check_name`])
+    /// and unique.
+    pub fn set_estimators(&mut self, estimators: Vec<NamedEstimator>) -> Result<(), LocalizeError> {
+        for (i, e) in estimators.iter().enumerate() {
+            uwb_localize::registry::check_name(&e.name)?;
+            if estimators[..i].iter().any(|o| o.name == e.name) {
+                return Err(LocalizeError::InvalidParameter {
+                    name: "estimators",
+                    reason: format!("{:?} is named twice", e.name),
+                });
+            }
+        }
+        self.estimators = estimators;
+        self.specs = None;
+        Ok(())
+    }
+
+    /// The specs the estimators were built from; `None` after [`Simulation::set_estimators`].
+    pub fn estimator_specs(&self) -> Option<&[EstimatorSpec]> {
+        self.specs.as_deref()
+    }
+
+    /// The estimators' names, in the order of [`UpdateResult::estimates`].
+    pub fn method_names(&self) -> Vec<String> {
+        self.estimators.iter().map(|e| e.name.clone()).collect()
     }
 
     /// The world (as it is after the last update run).

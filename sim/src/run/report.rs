@@ -5,7 +5,7 @@ use std::io::Write;
 
 use serde::Serialize;
 
-use super::{ESTIMATORS, UpdateResult};
+use super::UpdateResult;
 use crate::channel::{LinkClass, LinkOutcome};
 use crate::stats::ErrorStats;
 
@@ -99,22 +99,15 @@ pub struct LinkSummary {
 #[derive(Debug, Clone)]
 pub struct RunReport {
     /// Estimator names, in the order of [`UpdateResult::estimates`].
-    methods: Vec<&'static str>,
+    methods: Vec<String>,
     errors: BTreeMap<(FrameGroup, usize), Vec<f64>>,
     links: Vec<(usize, BTreeMap<&'static str, usize>, f64, usize)>,
     updates: usize,
 }
 
-impl Default for RunReport {
-    /// A report on every estimator of a run ([`ESTIMATORS`]).
-    fn default() -> Self {
-        Self::for_methods(ESTIMATORS.to_vec())
-    }
-}
-
 impl RunReport {
     /// A report on the estimators `methods`, in the order of [`UpdateResult::estimates`].
-    pub fn for_methods(methods: Vec<&'static str>) -> Self {
+    pub fn for_methods(methods: Vec<String>) -> Self {
         Self {
             methods,
             errors: BTreeMap::new(),
@@ -165,7 +158,12 @@ impl RunReport {
         }
     }
 
-    /// Error summary of `method` (index into [`ESTIMATORS`]) over `group`.
+    /// The estimators' names, in the order of [`UpdateResult::estimates`].
+    pub fn methods(&self) -> &[String] {
+        &self.methods
+    }
+
+    /// Error summary of `method` (index into [`RunReport::methods`]) over `group`.
     pub fn summary(&self, group: FrameGroup, method: usize) -> Option<ErrorSummary> {
         let mut v = self.errors.get(&(group, method))?.clone();
         ErrorSummary::of(&mut v)
@@ -238,19 +236,21 @@ impl RunReport {
         serde_json::json!({ "methods": methods, "links": self.links(), "updates": self.updates })
     }
 
-    /// The per-method error table.
+    /// The per-method error table; estimators beyond the paper's four are marked `+`.
     pub fn write_table(&self, out: &mut dyn Write) -> std::io::Result<()> {
+        let labels: Vec<String> = self.methods.iter().map(|m| table_label(m)).collect();
+        let w = labels.iter().map(|l| l.len()).max().unwrap_or(0).max(10);
         writeln!(
             out,
-            "{:<10} {:<9} {:>9} {:>9} {:>9} {:>9} {:>7}",
+            "{:<w$} {:<9} {:>9} {:>9} {:>9} {:>9} {:>7}",
             "method", "frames", "mean m", "SD m", "p95 m", "max m", "n"
         )?;
-        for (i, name) in self.methods.iter().enumerate() {
+        for (i, name) in labels.iter().enumerate() {
             for group in [FrameGroup::All, FrameGroup::AllLos, FrameGroup::AnyNlos] {
                 match self.summary(group, i) {
                     Some(s) => writeln!(
                         out,
-                        "{:<10} {:<9} {:>9.3} {:>9.3} {:>9.3} {:>9.3} {:>7}",
+                        "{:<w$} {:<9} {:>9.3} {:>9.3} {:>9.3} {:>9.3} {:>7}",
                         name,
                         group.label(),
                         s.mean_m,
@@ -261,7 +261,7 @@ impl RunReport {
                     )?,
                     None => writeln!(
                         out,
-                        "{:<10} {:<9} {:>9} {:>9} {:>9} {:>9} {:>7}",
+                        "{:<w$} {:<9} {:>9} {:>9} {:>9} {:>9} {:>7}",
                         name,
                         group.label(),
                         "-",
@@ -272,6 +272,9 @@ impl RunReport {
                     )?,
                 }
             }
+        }
+        if labels.iter().any(|l| l.ends_with('+')) {
+            writeln!(out, "(+ beyond the paper's four methods)")?;
         }
         if self.links.is_empty() {
             return Ok(());
@@ -301,5 +304,15 @@ impl RunReport {
             )?;
         }
         Ok(())
+    }
+}
+
+/// A method's name in tables: `+` after a method beyond the paper's four, `(offline)` after one that
+/// used the whole log.
+pub fn table_label(name: &str) -> String {
+    match uwb_localize::registry::kind(name) {
+        Some(k) if k.paper => name.to_string(),
+        Some(k) if k.offline => format!("{name} (offline)+"),
+        _ => format!("{name}+"),
     }
 }

@@ -6,6 +6,7 @@
 
 pub mod calibration;
 pub mod channel;
+pub mod estimators;
 pub mod obstacle;
 pub mod person;
 pub mod ranging;
@@ -22,6 +23,7 @@ pub use spans::{FieldPath, PathSegment, line_col, locate};
 use crate::channel::materials::{MaterialConfig, MaterialTable};
 use crate::world::trajectory::Trajectory;
 use calibration::CalibrationConfig;
+use estimators::EstimatorEntry;
 use channel::ChannelConfig;
 use obstacle::ObstacleConfig;
 use person::{BodyConfig, PedestrianConfig, PersonConfig};
@@ -65,6 +67,9 @@ pub struct ScenarioConfig {
     /// The initial calibration of the component-wise method.
     #[serde(default)]
     pub calibration: CalibrationConfig,
+    /// The estimators runs feed (default: every causal built-in, `uwb_localize::registry`).
+    #[serde(default)]
+    pub estimators: Option<Vec<EstimatorEntry>>,
 }
 
 fn default_duration() -> f64 {
@@ -270,7 +275,21 @@ impl Scenario {
         c.calibration.validate().map_err(|(field, reason)| {
             self.invalid(FieldPath::key("calibration").then(&field), reason)
         })?;
+        if let Some(entries) = &c.estimators {
+            estimators::specs_of(entries).map_err(|(i, reason)| {
+                let field = FieldPath::key("estimators");
+                self.invalid(i.map_or(field.clone(), |i| field.at(i)), reason)
+            })?;
+        }
         Ok(())
+    }
+
+    /// The estimators this world's runs feed (checked at load).
+    pub fn estimator_specs(&self) -> Vec<uwb_localize::EstimatorSpec> {
+        match &self.config.estimators {
+            Some(entries) => estimators::specs_of(entries).unwrap_or_default(),
+            None => crate::run::default_specs(),
+        }
     }
 
     fn check_material(&self, name: &str, field: FieldPath) -> Result<(), ScenarioError> {

@@ -276,7 +276,8 @@ fn simulation_of(study: &Study, run: usize) -> Result<Simulation, ExecuteError> 
         .scenarios
         .get(point)
         .ok_or_else(|| fail("this study was rebuilt for reporting and cannot run".into()))?;
-    Simulation::new(scenario, study.run_seed(run)).map_err(|e| fail(e.to_string()))
+    Simulation::with_estimators(scenario, study.run_seed(run), &study.estimator_specs)
+        .map_err(|e| fail(e.to_string()))
 }
 
 /// Simulates run `run` again for its trajectory (the same seed gives the same run).
@@ -287,13 +288,8 @@ pub fn trajectory_of(study: &Study, run: usize) -> Result<RunTrajectory, Execute
     let estimates = study
         .estimators
         .iter()
-        .filter_map(|m| {
-            let i = crate::run::ESTIMATORS.iter().position(|e| e == m)?;
-            Some((
-                m.to_string(),
-                t.estimates.get(i).cloned().unwrap_or_default(),
-            ))
-        })
+        .enumerate()
+        .map(|(i, m)| (m.clone(), t.estimates.get(i).cloned().unwrap_or_default()))
         .collect();
     Ok(RunTrajectory {
         anchors: sim.layout().anchors().iter().map(|a| (a.x, a.y)).collect(),
@@ -307,10 +303,10 @@ pub fn run_one(study: &Study, run: usize) -> Result<RunRecord, ExecuteError> {
     let (point, replica) = study.locate(run);
     let seed = study.run_seed(run);
     let mut sim = simulation_of(study, run)?;
-    let mut collector = RunCollector::default();
+    let mut collector = RunCollector::new(sim.method_names());
     sim.run(study.duration_s, &mut collector);
     let uncalibrated = sim.calibration_failure().is_some();
-    Ok(collector.into_record(run, point, replica, seed, &study.estimators, uncalibrated))
+    Ok(collector.into_record(run, point, replica, seed, uncalibrated))
 }
 
 /// A record read only for its run index (records are otherwise read one at a time, in run order).

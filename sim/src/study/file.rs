@@ -11,7 +11,9 @@ use serde::Deserialize;
 use super::apply::set_path;
 use super::outputs::STATS;
 use crate::rng::stream_rng;
-use crate::run::ESTIMATORS;
+use crate::run::{default_specs, select_specs};
+use crate::scenario::estimators::{EstimatorEntry, specs_of};
+use uwb_localize::EstimatorSpec;
 use crate::scenario::spans::line_col;
 use crate::scenario::{Scenario, ScenarioError};
 
@@ -65,7 +67,7 @@ struct StudyConfig {
     /// Simulated seconds per run (default: the world's `duration_s`).
     duration_s: Option<toml::Spanned<f64>>,
     /// Estimators to score (default: all).
-    estimators: Option<toml::Spanned<Vec<String>>>,
+    estimators: Option<toml::Spanned<Vec<EstimatorEntry>>>,
     /// Statistics to report of each run's errors: mean, sd, p50, p95, max (default: all).
     metrics: Option<toml::Spanned<Vec<String>>>,
     /// Parameters to sweep; points are their Cartesian product, the first sweep slowest.
@@ -170,8 +172,10 @@ pub struct Study {
     pub replicas: usize,
     /// Simulated seconds per run.
     pub duration_s: f64,
-    /// Estimators scored, in [`ESTIMATORS`] order.
-    pub estimators: Vec<&'static str>,
+    /// Estimators scored, by name, in the order of `estimator_specs`.
+    pub estimators: Vec<String>,
+    /// The estimators every run feeds (only these run).
+    pub estimator_specs: Vec<EstimatorSpec>,
     /// Statistics reported, as indices into [`STATS`], in that order.
     pub metrics: Vec<usize>,
     /// The sweeps.
@@ -341,39 +345,39 @@ fn plan(
         None => world_duration
             .ok_or_else(|| at(&text, file, 0..0, "the world has no duration_s".into()))?,
     };
-    let estimators = match &config.estimators {
-        None => ESTIMATORS.to_vec(),
+    // The base world's own list is the default, and the place its named variants come from.
+    let world_specs = world_text
+        .parse::<toml::Table>()
+        .ok()
+        .and_then(|t| t.get("estimators").cloned())
+        .and_then(|v| v.try_into::<Vec<EstimatorEntry>>().ok())
+        .and_then(|entries| specs_of(&entries).ok())
+        .unwrap_or_else(default_specs);
+    let estimator_specs = match &config.estimators {
+        None => world_specs,
         Some(list) => {
-            if let Some(bad) = list
-                .get_ref()
-                .iter()
-                .find(|n| !ESTIMATORS.contains(&n.as_str()))
-            {
-                return Err(at(
-                    &text,
-                    file,
-                    list.span(),
-                    format!(
-                        "unknown estimator {bad:?} (known: {})",
-                        ESTIMATORS.join(", ")
-                    ),
-                ));
+            let fail = |reason: String| at(&text, file, list.span(), format!("estimators: {reason}"));
+            let mut specs = Vec::new();
+            for entry in list.get_ref() {
+                let spec = match entry {
+                    EstimatorEntry::Name(n) => select_specs(&world_specs, std::slice::from_ref(n))
+                        .map_err(fail)?
+                        .remove(0),
+                    EstimatorEntry::Table(_) => entry.spec().map_err(fail)?,
+                };
+                if spec.is_offline() {
+                    return Err(fail(format!(
+                        "{} is offline (it smooths a whole log): replay only",
+                        spec.name
+                    )));
+                }
+                specs.push(spec);
             }
-            if list.get_ref().is_empty() {
-                return Err(at(
-                    &text,
-                    file,
-                    list.span(),
-                    "estimators: name at least one".into(),
-                ));
-            }
-            ESTIMATORS
-                .iter()
-                .copied()
-                .filter(|e| list.get_ref().iter().any(|n| n == e))
-                .collect()
+            uwb_localize::registry::check_specs(&specs).map_err(|e| fail(e.to_string()))?;
+            specs
         }
     };
+    let estimators: Vec<String> = estimator_specs.iter().map(|s| s.name.clone()).collect();
     let metrics = match &config.metrics {
         None => (0..STATS.len()).collect(),
         Some(list) => {
@@ -440,6 +444,7 @@ fn plan(
         replicas: replicas as usize,
         duration_s,
         estimators,
+        estimator_specs,
         metrics,
         sweeps,
         points,

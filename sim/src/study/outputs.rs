@@ -294,7 +294,7 @@ pub fn summary_md(study: &Study, a: &Aggregate, plots: &[(String, String)]) -> S
         out += "Mean and SD of the error (m), this study's over its replicas ± 95 % CI, and the published figure.\n\n";
         out += "| method | mean | published | Δ | SD | published | Δ |\n|---|---|---|---|---|---|---|\n";
         for (m, method) in study.estimators.iter().enumerate() {
-            let Some([mean_ref, sd_ref]) = r.methods.get(*method).copied() else {
+            let Some([mean_ref, sd_ref]) = r.methods.get(method).copied() else {
                 continue;
             };
             let all =

@@ -6,7 +6,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::channel::{LinkOutcome, LinkPoses};
-use crate::run::{ESTIMATORS, Observer, RunReport, UpdateResult};
+use crate::run::{Observer, RunReport, UpdateResult};
 use crate::world::World;
 
 /// Width of the error histogram's bins, m.
@@ -59,16 +59,17 @@ pub struct MethodRecord {
 #[derive(Debug)]
 pub struct RunCollector {
     report: RunReport,
-    /// Per [`ESTIMATORS`] index: dense histogram and distance sums.
+    /// Per estimator (in the run's order): dense histogram and distance sums.
     histograms: Vec<Vec<u32>>,
     by_distance: Vec<Vec<(u32, f64, f64)>>,
 }
 
-impl Default for RunCollector {
-    fn default() -> Self {
-        let n = ESTIMATORS.len();
+impl RunCollector {
+    /// A collector for a run that feeds the estimators `methods`, in that order.
+    pub fn new(methods: Vec<String>) -> Self {
+        let n = methods.len();
         Self {
-            report: RunReport::default(),
+            report: RunReport::for_methods(methods),
             histograms: vec![Vec::new(); n],
             by_distance: vec![Vec::new(); n],
         }
@@ -117,14 +118,15 @@ impl RunCollector {
         point: usize,
         replica: usize,
         seed: u64,
-        methods: &[&'static str],
         uncalibrated: bool,
     ) -> RunRecord {
         let links = self.report.links();
-        let methods = methods
+        let methods = self
+            .report
+            .methods()
             .iter()
-            .filter_map(|m| ESTIMATORS.iter().position(|e| e == m).map(|i| (m, i)))
-            .map(|(m, i)| {
+            .enumerate()
+            .map(|(i, m)| {
                 let summary = self.report.summary(crate::run::FrameGroup::All, i);
                 MethodRecord {
                     method: m.to_string(),
@@ -164,7 +166,7 @@ impl RunCollector {
 pub struct TrajectoryCollector {
     /// True tag positions (x, y), m.
     pub truth: Vec<(f64, f64)>,
-    /// Per [`ESTIMATORS`] index: fixes (x, y), m.
+    /// Per estimator (in the run's order): fixes (x, y), m.
     pub estimates: Vec<Vec<(f64, f64)>>,
 }
 

@@ -5,6 +5,8 @@ use std::path::{Path, PathBuf};
 
 use nalgebra::Point3;
 
+use uwb_localize::SignalLevels;
+
 use super::LoggedFrame;
 
 /// Why a range log could not be read. Every variant displays as one line that starts with the file
@@ -274,19 +276,24 @@ pub(crate) struct Sample {
     pub anchor: usize,
     /// Range, m.
     pub range_m: f64,
+    /// Received and first-path levels, when the log has them.
+    pub levels: Option<SignalLevels>,
 }
 
 /// Groups time-ordered samples into frames: a new frame starts when the sample's anchor is already in
 /// the current frame, or when the sample is more than `window_s` after the current frame's first sample.
-/// A frame's time is that of its last sample; anchors without a sample are `None`. Truth is left `None`.
+/// A frame's time is that of its last sample; anchors without a sample are `None` at the frame's time.
+/// Levels are kept when any sample of the log has them. Truth is left `None`.
 pub(crate) fn group_frames(
     samples: impl IntoIterator<Item = Sample>,
     anchors: usize,
     window_s: f64,
 ) -> Vec<LoggedFrame> {
-    let mut frames = Vec::new();
+    let mut frames: Vec<LoggedFrame> = Vec::new();
     let mut current: Option<(f64, LoggedFrame)> = None;
+    let mut any_levels = false;
     for s in samples {
+        any_levels |= s.levels.is_some();
         let starts_new = match &current {
             None => true,
             Some((first_t, frame)) => {
@@ -304,6 +311,8 @@ pub(crate) fn group_frames(
                     t_s: s.t_s,
                     ranges: vec![None; anchors],
                     truth_in_robot: None,
+                    times: vec![f64::NAN; anchors],
+                    levels: vec![None; anchors],
                 },
             ));
         }
@@ -311,10 +320,19 @@ pub(crate) fn group_frames(
             frame.t_s = s.t_s;
             if let Some(slot) = frame.ranges.get_mut(s.anchor) {
                 *slot = Some(s.range_m);
+                frame.times[s.anchor] = s.t_s;
+                frame.levels[s.anchor] = s.levels;
             }
         }
     }
     frames.extend(current.map(|(_, frame)| frame));
+    for f in &mut frames {
+        let t = f.t_s;
+        f.times.iter_mut().filter(|x| x.is_nan()).for_each(|x| *x = t);
+        if !any_levels {
+            f.levels.clear();
+        }
+    }
     frames
 }
 
@@ -363,6 +381,7 @@ mod tests {
             t_s,
             anchor,
             range_m: t_s + anchor as f64,
+            levels: None,
         }
     }
 

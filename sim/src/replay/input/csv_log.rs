@@ -16,6 +16,8 @@ use std::path::Path;
 
 use nalgebra::Point3;
 
+use uwb_localize::SignalLevels;
+
 use super::RangeLog;
 use super::common::{InputError, Sample, Table, Track, at, group_frames, read_text};
 
@@ -179,8 +181,8 @@ fn parse_ranges(
     names: &[String],
 ) -> Result<Vec<Sample>, InputError> {
     let table = Table::parse(file, text)?;
-    let c = table.columns(&["t_s", "anchor", "range_m"], &[], false)?;
-    let [Some(t_c), Some(name_c), Some(range_c)] = c[..] else {
+    let c = table.columns(&["t_s", "anchor", "range_m"], &["rx_dbm", "fp_dbm"], false)?;
+    let [Some(t_c), Some(name_c), Some(range_c), rx_c, fp_c] = c[..] else {
         return Err(at(file, table.header_line, 1, "internal: column lookup"));
     };
     if table.records.is_empty() {
@@ -234,10 +236,26 @@ fn parse_ranges(
             ));
         }
         let range_m = table.non_negative(r, range_c)?;
+        let levels = match (rx_c, fp_c) {
+            (Some(rx), Some(fp)) => Some(SignalLevels {
+                rx_dbm: table.number(r, rx)?,
+                fp_dbm: table.number(r, fp)?,
+            }),
+            (None, None) => None,
+            (Some(_), None) | (None, Some(_)) => {
+                return Err(at(
+                    file,
+                    table.header_line,
+                    1,
+                    "rx_dbm and fp_dbm come together: the RX-FP gap needs both",
+                ));
+            }
+        };
         samples.push(Sample {
             t_s,
             anchor,
             range_m,
+            levels,
         });
     }
     Ok(samples)
@@ -699,6 +717,8 @@ mod tests {
                 t_s: 0.001,
                 ranges: vec![Some(5.0), Some(4.0), None],
                 truth_in_robot: None,
+                times: vec![0.0, 0.001, 0.001],
+                levels: Vec::new(),
             }]
         );
     }
@@ -782,11 +802,14 @@ mod tests {
             prop_assert_eq!(&log.anchors, &anchors);
             prop_assert_eq!(&log.anchor_names, &names);
             let expected: Vec<LoggedFrame> = frames.iter().map(|rows| {
+                let t_s = rows[rows.len() - 1].0;
                 let mut ranges = vec![None; anchors.len()];
-                for &(_, a, r) in rows {
+                let mut times = vec![t_s; anchors.len()];
+                for &(t, a, r) in rows {
                     ranges[a] = Some(r);
+                    times[a] = t;
                 }
-                LoggedFrame { t_s: rows[rows.len() - 1].0, ranges, truth_in_robot: None }
+                LoggedFrame { t_s, ranges, truth_in_robot: None, times, levels: Vec::new() }
             }).collect();
             prop_assert_eq!(log.frames, expected);
         }

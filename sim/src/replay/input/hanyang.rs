@@ -29,6 +29,8 @@ use std::path::{Path, PathBuf};
 
 use nalgebra::Point3;
 
+use uwb_localize::SignalLevels;
+
 use super::RangeLog;
 use super::common::{InputError, Sample, Table, Track, at, group_frames, read_text};
 
@@ -85,8 +87,8 @@ fn subdirs(dir: &Path) -> Result<Vec<PathBuf>, InputError> {
 struct AnchorFile {
     id: u32,
     position: Point3<f64>,
-    /// (stamp ns, range m).
-    ranges: Vec<(i128, f64)>,
+    /// (stamp ns, range m, levels).
+    ranges: Vec<(i128, f64, Option<SignalLevels>)>,
 }
 
 /// Reads one dynamic case folder (see the module documentation for what is taken from where).
@@ -123,19 +125,20 @@ pub fn read_hanyang(case_dir: &Path) -> Result<RangeLog, InputError> {
         .map(|(id, path)| read_anchor_file(path, *id))
         .collect::<Result<Vec<_>, _>>()?;
 
-    let mut rows: Vec<(i128, usize, f64)> = anchors
+    let mut rows: Vec<(i128, usize, f64, Option<SignalLevels>)> = anchors
         .iter()
         .enumerate()
-        .flat_map(|(i, a)| a.ranges.iter().map(move |&(t, r)| (t, i, r)))
+        .flat_map(|(i, a)| a.ranges.iter().map(move |&(t, r, l)| (t, i, r, l)))
         .collect();
     rows.sort_by_key(|r| (r.0, r.1));
     let t0 = rows.first().map_or(0, |r| r.0);
     let seconds = |ns: i128| (ns - t0) as f64 * 1e-9;
     let mut frames = group_frames(
-        rows.iter().map(|&(t, anchor, range_m)| Sample {
+        rows.iter().map(|&(t, anchor, range_m, levels)| Sample {
             t_s: seconds(t),
             anchor,
             range_m,
+            levels,
         }),
         anchors.len(),
         FRAME_WINDOW_S,
@@ -165,7 +168,7 @@ fn read_anchor_file(file: &Path, id: u32) -> Result<AnchorFile, InputError> {
             "field.z",
             "field.distanceFromTag",
         ],
-        &[],
+        &["field.rssi", "field.rssi_fp"],
         true,
     )?;
     let [
@@ -175,12 +178,15 @@ fn read_anchor_file(file: &Path, id: u32) -> Result<AnchorFile, InputError> {
         Some(y_c),
         Some(z_c),
         Some(range_c),
+        rssi_c,
+        rssi_fp_c,
     ] = c[..]
     else {
         return Err(at(file, table.header_line, 1, "internal: column lookup"));
     };
     let mut position: Option<(Point3<f64>, usize)> = None;
-    let mut ranges: Vec<(i128, f64)> = Vec::with_capacity(table.records.len());
+    let mut ranges: Vec<(i128, f64, Option<SignalLevels>)> =
+        Vec::with_capacity(table.records.len());
     let mut previous_line = 0;
     for r in &table.records {
         let stamp_text = r.fields[stamp_c];
@@ -192,7 +198,7 @@ fn read_anchor_file(file: &Path, id: u32) -> Result<AnchorFile, InputError> {
                 format!("field.stamp {stamp_text:?} is not an integer number of ns"),
             )
         })?;
-        if let Some(&(previous, _)) = ranges.last()
+        if let Some(&(previous, _, _)) = ranges.last()
             && stamp < previous
         {
             return Err(at(
@@ -235,7 +241,15 @@ fn read_anchor_file(file: &Path, id: u32) -> Result<AnchorFile, InputError> {
             }
             Some(_) => {}
         }
-        ranges.push((stamp, table.non_negative(r, range_c)?));
+        // Both levels or neither: RX−FP needs the pair.
+        let levels = match (rssi_c, rssi_fp_c) {
+            (Some(rx), Some(fp)) => Some(SignalLevels {
+                rx_dbm: table.number(r, rx)?,
+                fp_dbm: table.number(r, fp)?,
+            }),
+            _ => None,
+        };
+        ranges.push((stamp, table.non_negative(r, range_c)?, levels));
         previous_line = r.line;
     }
     let Some((position, _)) = position else {

@@ -12,6 +12,7 @@ pub mod csv_log;
 pub mod hanyang;
 
 use nalgebra::Point3;
+use uwb_localize::{RangeFrame, SignalLevels};
 
 pub use common::InputError;
 pub use csv_log::{CsvLogOptions, read_csv_log};
@@ -44,4 +45,17 @@ pub struct LoggedFrame {
     pub ranges: Vec<Option<f64>>,
     /// True tag position in the robot frame at `t_s`, m, when known.
     pub truth_in_robot: Option<Point3<f64>>,
+    /// Each range's own time, s (the frame time for anchors without a range).
+    pub times: Vec<f64>,
+    /// Each range's received and first-path levels, where the log has them (empty: none).
+    pub levels: Vec<Option<SignalLevels>>,
+}
+
+impl LoggedFrame {
+    /// The frame as the estimators take it.
+    pub fn range_frame(&self) -> RangeFrame {
+        RangeFrame::new(self.t_s, self.ranges.clone())
+            .with_times(self.times.clone())
+            .with_levels(self.levels.clone())
+    }
 }

@@ -1,0 +1,406 @@
+//! Estimators by name: one name for each method, used by every table, topic, option and file, and a
+//! registry that builds a named estimator with its parameters.
+//!
+//! A world or study file lists its estimators as names (`"ekf"`) or as tables that name a variant of a
+//! built-in kind with parameters (`{ name = "ekf_bias", kind = "ekf", bias_states = true }`). Unknown
+//! kinds, unknown parameters and values out of range are refused with the name and the reason. Library
+//! users add estimators of their own beside these (see `uwb_sim::run::Simulation::set_estimators`).
+
+use std::collections::BTreeMap;
+
+use crate::math::Real;
+use crate::nlls::{NllsParams, NonlinearLs};
+use crate::tracking::{EkfParams, RangeEkf, RtsSmoother, Smoother};
+use crate::{
+    AnchorLayout, Calibration, ComponentWise, Estimator, LeastSquares, LocalizeError,
+    ModifiedHyperbolic, ResidualWeighted, Triple,
+};
+
+/// A parameter's value in an estimator's table.
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(untagged))]
+pub enum ParamValue {
+    /// A number.
+    Number(Real),
+    /// A switch.
+    Bool(bool),
+}
+
+/// One estimator to build: its name (unique in a run), the built-in kind it is, and its parameters.
+#[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields))]
+pub struct EstimatorSpec {
+    /// The name in tables, topics (`/estimate/<name>`) and options.
+    pub name: String,
+    /// The built-in kind ([`KINDS`]).
+    pub kind: String,
+    /// Parameters of the kind, by name; absent ones take their documented defaults.
+    pub params: BTreeMap<String, ParamValue>,
+}
+
+impl EstimatorSpec {
+    /// The built-in kind `kind` under its own name with default parameters.
+    pub fn named(kind: &str) -> Self {
+        Self {
+            name: kind.to_string(),
+            kind: kind.to_string(),
+            params: BTreeMap::new(),
+        }
+    }
+
+    /// Whether the kind is offline (needs the whole log): unknown kinds are not.
+    pub fn is_offline(&self) -> bool {
+        kind(&self.kind).is_some_and(|k| k.offline)
+    }
+}
+
+/// A built-in kind of estimator.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Kind {
+    /// Its name.
+    pub name: &'static str,
+    /// What it is, for listings.
+    pub summary: &'static str,
+    /// True for the paper's four methods; false for those beyond the paper.
+    pub paper: bool,
+    /// True when it needs the whole log (a smoother): replay only, marked offline in tables.
+    pub offline: bool,
+    /// Its parameters.
+    pub params: &'static [&'static str],
+}
+
+const EKF_PARAMS: &[&str] = &[
+    "accel_psd",
+    "range_sd_m",
+    "gate_sigma",
+    "huber_k",
+    "bias_states",
+    "bias_sd_m",
+    "bias_walk",
+    "nlos_gap_db",
+    "nlos_scale_db",
+    "reset_after",
+    "max_coast_s",
+    "initial_speed_sd",
+    "odometry_speed_sd",
+    "odometry_yaw_rate_sd",
+];
+
+/// Every built-in kind, in report order.
+pub const KINDS: &[Kind] = &[
+    Kind {
+        name: "ls",
+        summary: "linear least squares, paper Eq. (4)",
+        paper: true,
+        offline: false,
+        params: &[],
+    },
+    Kind {
+        name: "rwls",
+        summary: "residual-weighted LS over anchor subsets (paper ref. 27)",
+        paper: true,
+        offline: false,
+        params: &[],
+    },
+    Kind {
+        name: "mhb",
+        summary: "modified hyperbolic positioning (paper ref. 28)",
+        paper: true,
+        offline: false,
+        params: &[],
+    },
+    Kind {
+        name: "proposed",
+        summary: "the paper's component-wise method: calibration, radial correction, ICF",
+        paper: true,
+        offline: false,
+        params: &[],
+    },
+    Kind {
+        name: "nlls",
+        summary: "nonlinear least squares on the ranges (Levenberg-Marquardt), with DOP and covariance",
+        paper: false,
+        offline: false,
+        params: &["range_sd_m", "max_dop", "max_iterations"],
+    },
+    Kind {
+        name: "ekf",
+        summary: "constant-velocity EKF, one gated robust update per range at its own time",
+        paper: false,
+        offline: false,
+        params: EKF_PARAMS,
+    },
+    Kind {
+        name: "rts",
+        summary: "Rauch-Tung-Striebel smoother over the EKF (offline: replay only)",
+        paper: false,
+        offline: true,
+        params: EKF_PARAMS,
+    },
+];
+
+/// The estimators a run feeds when its world names none: every causal kind, in [`KINDS`] order.
+pub const DEFAULT_ESTIMATORS: &[&str] = &["ls", "rwls", "mhb", "proposed", "nlls", "ekf"];
+
+/// The kind called `name`.
+pub fn kind(name: &str) -> Option<&'static Kind> {
+    KINDS.iter().find(|k| k.name == name)
+}
+
+/// The names of [`KINDS`], comma-separated, for messages.
+pub fn kind_names() -> String {
+    KINDS.iter().map(|k| k.name).collect::<Vec<_>>().join(", ")
+}
+
+/// Longest estimator name: it becomes part of topic names and table columns.
+pub const MAX_NAME_LEN: usize = 32;
+
+/// Checks an estimator's name: 1–32 characters of `a–z 0–9 _ -`, starting with a letter.
+pub fn check_name(name: &str) -> Result<(), LocalizeError> {
+    let ok = !name.is_empty()
+        && name.len() <= MAX_NAME_LEN
+        && name.starts_with(|c: char| c.is_ascii_lowercase())
+        && name
+            .chars()
+            .all(|c| c.is_ascii_lowercase() || c.is_ascii_digit() || c == '_' || c == '-');
+    if ok {
+        Ok(())
+    } else {
+        Err(LocalizeError::invalid(
+            "estimator name",
+            format!(
+                "{name:?}: 1-{MAX_NAME_LEN} characters of a-z, 0-9, '_' and '-', starting with a letter"
+            ),
+        ))
+    }
+}
+
+/// What an estimator is built for.
+#[derive(Debug, Clone, Copy)]
+pub struct Setup<'a> {
+    /// The anchors.
+    pub layout: &'a AnchorLayout,
+    /// Tag height the 2-D methods assume, m.
+    pub tag_height: Real,
+    /// The initial bias calibration (the component-wise method's).
+    pub calibration: &'a Calibration,
+}
+
+/// A built estimator: causal (frame by frame) or offline (the whole log at once).
+pub enum Built {
+    /// Frame by frame.
+    Causal(Box<dyn Estimator>),
+    /// Whole log.
+    Offline(Box<dyn Smoother>),
+}
+
+impl std::fmt::Debug for Built {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Self::Causal(_) => "Built::Causal",
+            Self::Offline(_) => "Built::Offline",
+        })
+    }
+}
+
+/// Reads a kind's parameters, refusing any it does not know.
+struct ParamReader<'a> {
+    spec: &'a EstimatorSpec,
+    left: BTreeMap<&'a str, ParamValue>,
+}
+
+impl<'a> ParamReader<'a> {
+    fn new(spec: &'a EstimatorSpec) -> Self {
+        Self {
+            spec,
+            left: spec.params.iter().map(|(k, v)| (k.as_str(), *v)).collect(),
+        }
+    }
+
+    fn error(&self, key: &str, reason: String) -> LocalizeError {
+        LocalizeError::invalid(
+            "estimator parameter",
+            format!("{} ({}) {key}: {reason}", self.spec.name, self.spec.kind),
+        )
+    }
+
+    fn number(&mut self, key: &str, slot: &mut Real) -> Result<(), LocalizeError> {
+        match self.left.remove(key) {
+            None => Ok(()),
+            Some(ParamValue::Number(v)) if v.is_finite() => {
+                *slot = v;
+                Ok(())
+            }
+            Some(v) => Err(self.error(key, format!("{v:?} is not a finite number"))),
+        }
+    }
+
+    fn count(&mut self, key: &str, slot: &mut usize) -> Result<(), LocalizeError> {
+        let mut v = *slot as Real;
+        self.number(key, &mut v)?;
+        if !(v >= 0.0 && v.fract() == 0.0 && v <= 1e6) {
+            return Err(self.error(key, format!("{v} is not a whole number in 0..=1e6")));
+        }
+        *slot = v as usize;
+        Ok(())
+    }
+
+    fn flag(&mut self, key: &str, slot: &mut bool) -> Result<(), LocalizeError> {
+        match self.left.remove(key) {
+            None => Ok(()),
+            Some(ParamValue::Bool(b)) => {
+                *slot = b;
+                Ok(())
+            }
+            Some(v) => Err(self.error(key, format!("{v:?} is not true or false"))),
+        }
+    }
+
+    fn finish(self, known: &[&str]) -> Result<(), LocalizeError> {
+        match self.left.keys().next() {
+            None => Ok(()),
+            Some(key) => Err(self.error(
+                key,
+                format!(
+                    "unknown parameter (known: {})",
+                    if known.is_empty() {
+                        "none".to_string()
+                    } else {
+                        known.join(", ")
+                    }
+                ),
+            )),
+        }
+    }
+}
+
+fn ekf_params(spec: &EstimatorSpec) -> Result<EkfParams, LocalizeError> {
+    let mut p = EkfParams::default();
+    let mut r = ParamReader::new(spec);
+    r.number("accel_psd", &mut p.accel_psd)?;
+    r.number("range_sd_m", &mut p.range_sd_m)?;
+    r.number("gate_sigma", &mut p.gate_sigma)?;
+    r.number("huber_k", &mut p.huber_k)?;
+    r.flag("bias_states", &mut p.bias_states)?;
+    r.number("bias_sd_m", &mut p.bias_sd_m)?;
+    r.number("bias_walk", &mut p.bias_walk)?;
+    r.number("nlos_gap_db", &mut p.nlos_gap_db)?;
+    r.number("nlos_scale_db", &mut p.nlos_scale_db)?;
+    r.count("reset_after", &mut p.reset_after)?;
+    r.number("max_coast_s", &mut p.max_coast_s)?;
+    r.number("initial_speed_sd", &mut p.initial_speed_sd)?;
+    r.number("odometry_speed_sd", &mut p.odometry_speed_sd)?;
+    r.number("odometry_yaw_rate_sd", &mut p.odometry_yaw_rate_sd)?;
+    r.finish(EKF_PARAMS)?;
+    p.validate()?;
+    Ok(p)
+}
+
+fn nlls_params(spec: &EstimatorSpec) -> Result<NllsParams, LocalizeError> {
+    let mut p = NllsParams::default();
+    let mut r = ParamReader::new(spec);
+    r.number("range_sd_m", &mut p.range_sd_m)?;
+    r.number("max_dop", &mut p.max_dop)?;
+    r.count("max_iterations", &mut p.max_iterations)?;
+    r.finish(&["range_sd_m", "max_dop", "max_iterations"])?;
+    p.validate()?;
+    Ok(p)
+}
+
+/// M-HB's triple: the paper's (A3–A4, A1) on a four-anchor layout, else the first three anchors.
+pub fn mhb_triple(layout: &AnchorLayout) -> Triple {
+    if layout.len() == 4 {
+        Triple {
+            first: 2,
+            second: 3,
+            arbiter: 0,
+        }
+    } else {
+        Triple {
+            first: 0,
+            second: 1,
+            arbiter: 2,
+        }
+    }
+}
+
+/// Builds `spec` for `setup`: an unknown kind, an unknown parameter or a value out of range is refused.
+pub fn build(spec: &EstimatorSpec, setup: &Setup<'_>) -> Result<Built, LocalizeError> {
+    check_name(&spec.name)?;
+    let Some(kind) = kind(&spec.kind) else {
+        return Err(LocalizeError::invalid(
+            "estimator",
+            format!(
+                "{}: unknown kind {:?} (known: {})",
+                spec.name,
+                spec.kind,
+                kind_names()
+            ),
+        ));
+    };
+    let layout = setup.layout.clone();
+    let h = setup.tag_height;
+    let plain = |spec: &EstimatorSpec| ParamReader::new(spec).finish(&[]);
+    Ok(match kind.name {
+        "ls" => {
+            plain(spec)?;
+            Built::Causal(Box::new(LeastSquares::planar(layout, h)?))
+        }
+        "rwls" => {
+            plain(spec)?;
+            Built::Causal(Box::new(ResidualWeighted::new(layout, h)?))
+        }
+        "mhb" => {
+            plain(spec)?;
+            let triple = mhb_triple(&layout);
+            Built::Causal(Box::new(ModifiedHyperbolic::new(layout, h, triple)?))
+        }
+        "proposed" => {
+            plain(spec)?;
+            Built::Causal(Box::new(ComponentWise::new(
+                layout,
+                h,
+                setup.calibration.clone(),
+            )?))
+        }
+        "nlls" => Built::Causal(Box::new(NonlinearLs::planar(layout, h, nlls_params(spec)?)?)),
+        "ekf" => Built::Causal(Box::new(RangeEkf::new(layout, h, ekf_params(spec)?)?)),
+        "rts" => Built::Offline(Box::new(RtsSmoother::new(layout, h, ekf_params(spec)?)?)),
+        other => {
+            return Err(LocalizeError::invalid(
+                "estimator",
+                format!("{}: kind {other:?} has no builder", spec.name),
+            ));
+        }
+    })
+}
+
+/// Checks a list of specs without building them: names valid and unique, kinds known, parameters
+/// known and in range (built against a throw-away rectangle layout).
+pub fn check_specs(specs: &[EstimatorSpec]) -> Result<(), LocalizeError> {
+    if specs.is_empty() {
+        return Err(LocalizeError::invalid(
+            "estimators",
+            "name at least one estimator",
+        ));
+    }
+    let layout = AnchorLayout::rectangle(0.5, 0.5, 0.5)?;
+    let calibration = Calibration::none();
+    let setup = Setup {
+        layout: &layout,
+        tag_height: 1.0,
+        calibration: &calibration,
+    };
+    for (i, s) in specs.iter().enumerate() {
+        if specs[..i].iter().any(|o| o.name == s.name) {
+            return Err(LocalizeError::invalid(
+                "estimators",
+                format!("{:?} is named twice", s.name),
+            ));
+        }
+        build(s, &setup)?;
+    }
+    Ok(())
+}

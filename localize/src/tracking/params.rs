@@ -1,0 +1,122 @@
+//! The tracking filter's parameters: one documented set of defaults for every world and data set.
+
+use crate::LocalizeError;
+use crate::math::Real;
+
+/// Parameters of [`super::RangeEkf`].
+///
+/// The defaults are set from the physics of the problem, not fitted to a world or a log: a walking
+/// person's accelerations, a DW1000's range scatter, the χ² table, APS006's RX−FP thresholds.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EkfParams {
+    /// Power spectral density of the tag's acceleration (white-noise acceleration model), m²/s³.
+    /// Default 1.0: a walking person changes speed by about 1 m/s within a second (turns, stops).
+    pub accel_psd: Real,
+    /// Range SD of a LOS exchange, m. Default 0.10 m (DW1000 scatter plus residual device biases).
+    pub range_sd_m: Real,
+    /// Innovation gate, in SDs of the innovation (χ² with one degree of freedom): a range whose
+    /// normalised innovation exceeds it is rejected. Default 3.0 (99.73 % of consistent ranges pass).
+    pub gate_sigma: Real,
+    /// Huber threshold, in SDs: a range between it and the gate is down-weighted as Huber's loss does
+    /// (its variance scaled by |z|/k). 0 turns the robust update off. Default 1.5.
+    pub huber_k: Real,
+    /// Whether each anchor's range bias is a state (a random walk), estimated with the position.
+    /// Default false: with anchors 0.5 m apart the biases are nearly unobservable from ranges alone.
+    pub bias_states: bool,
+    /// Initial SD of a bias state, m. Default 0.10 m.
+    pub bias_sd_m: Real,
+    /// Random-walk intensity of a bias state, m/√s. Default 0.005 m/√s (a bias drifts by centimetres
+    /// over minutes as the antenna pattern and the received level change).
+    pub bias_walk: Real,
+    /// RX−FP gap below which a range counts as LOS, dB. Default 6 dB (APS006 Part 2).
+    pub nlos_gap_db: Real,
+    /// Gap above `nlos_gap_db` that adds one range SD, dB. Default 4 dB, so a range at APS006's NLOS
+    /// threshold of 10 dB has twice the LOS SD.
+    pub nlos_scale_db: Real,
+    /// Consecutive rejected ranges after which the filter starts again from the current frame's fix.
+    /// Default 8: two cycles of a four-anchor robot.
+    pub reset_after: usize,
+    /// Longest time without an accepted range before the filter starts again, s. Default 2 s: a
+    /// person moves about as far as the position SD allows for in that time.
+    pub max_coast_s: Real,
+    /// SD of the tag's speed when the filter starts, m/s. Default 1.5 m/s (a brisk walk).
+    pub initial_speed_sd: Real,
+    /// SD of the odometry's speed, m/s (wheel encoders). Default 0.05 m/s.
+    pub odometry_speed_sd: Real,
+    /// SD of the odometry's yaw rate, rad/s (a MEMS gyro). Default 0.02 rad/s (≈ 1 °/s).
+    pub odometry_yaw_rate_sd: Real,
+}
+
+impl Default for EkfParams {
+    fn default() -> Self {
+        Self {
+            accel_psd: 1.0,
+            range_sd_m: 0.10,
+            gate_sigma: 3.0,
+            huber_k: 1.5,
+            bias_states: false,
+            bias_sd_m: 0.10,
+            bias_walk: 0.005,
+            nlos_gap_db: 6.0,
+            nlos_scale_db: 4.0,
+            reset_after: 8,
+            max_coast_s: 2.0,
+            initial_speed_sd: 1.5,
+            odometry_speed_sd: 0.05,
+            odometry_yaw_rate_sd: 0.02,
+        }
+    }
+}
+
+fn positive(name: &'static str, v: Real) -> Result<(), LocalizeError> {
+    if v > 0.0 && v.is_finite() {
+        Ok(())
+    } else {
+        Err(LocalizeError::invalid(
+            name,
+            format!("{v} is not positive and finite"),
+        ))
+    }
+}
+
+fn non_negative(name: &'static str, v: Real) -> Result<(), LocalizeError> {
+    if v >= 0.0 && v.is_finite() {
+        Ok(())
+    } else {
+        Err(LocalizeError::invalid(
+            name,
+            format!("{v} is not finite and ≥ 0"),
+        ))
+    }
+}
+
+impl EkfParams {
+    /// Refuses values outside their meaning.
+    pub fn validate(&self) -> Result<(), LocalizeError> {
+        positive("accel_psd", self.accel_psd)?;
+        positive("range_sd_m", self.range_sd_m)?;
+        positive("gate_sigma", self.gate_sigma)?;
+        non_negative("huber_k", self.huber_k)?;
+        if self.huber_k > self.gate_sigma {
+            return Err(LocalizeError::invalid(
+                "huber_k",
+                format!(
+                    "{} is beyond the gate ({}): the robust weight would never apply",
+                    self.huber_k, self.gate_sigma
+                ),
+            ));
+        }
+        positive("bias_sd_m", self.bias_sd_m)?;
+        non_negative("bias_walk", self.bias_walk)?;
+        non_negative("nlos_gap_db", self.nlos_gap_db)?;
+        positive("nlos_scale_db", self.nlos_scale_db)?;
+        if self.reset_after == 0 {
+            return Err(LocalizeError::invalid("reset_after", "must be at least 1"));
+        }
+        positive("max_coast_s", self.max_coast_s)?;
+        positive("initial_speed_sd", self.initial_speed_sd)?;
+        non_negative("odometry_speed_sd", self.odometry_speed_sd)?;
+        non_negative("odometry_yaw_rate_sd", self.odometry_yaw_rate_sd)?;
+        Ok(())
+    }
+}
