@@ -183,7 +183,10 @@ impl Odometry {
         if !(self.t1 > self.t0) {
             return Err(LocalizeError::invalid(
                 "odometry",
-                format!("interval end {} is not after its start {}", self.t1, self.t0),
+                format!(
+                    "interval end {} is not after its start {}",
+                    self.t1, self.t0
+                ),
             ));
         }
         Ok(())

@@ -67,5 +67,5 @@ pub use ls::{LeastSquares, paper_closed_form};
 pub use mhb::{ModifiedHyperbolic, Triple};
 pub use nlls::{NllsParams, NonlinearLs};
 pub use registry::{Built, EstimatorSpec, ParamValue, Setup};
-pub use tracking::{EkfParams, RangeEkf, RangeVerdict, RtsSmoother, Smoother};
 pub use rwls::ResidualWeighted;
+pub use tracking::{EkfParams, RangeEkf, RangeVerdict, RtsSmoother, Smoother};

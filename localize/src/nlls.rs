@@ -150,9 +150,12 @@ fn geometry<const D: usize>(
     jtj: &SMatrix<Real, D, D>,
     max_dop: Real,
 ) -> Result<(Matrix2, Real), LocalizeError> {
-    let inverse = jtj.cholesky().map(|c| c.inverse()).ok_or(
-        LocalizeError::DegenerateGeometry("the anchors with ranges do not fix the position"),
-    )?;
+    let inverse = jtj
+        .cholesky()
+        .map(|c| c.inverse())
+        .ok_or(LocalizeError::DegenerateGeometry(
+            "the anchors with ranges do not fix the position",
+        ))?;
     let cov = Matrix2::new(
         inverse[(0, 0)],
         inverse[(0, 1)],

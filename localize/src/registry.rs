@@ -365,7 +365,11 @@ pub fn build(spec: &EstimatorSpec, setup: &Setup<'_>) -> Result<Built, LocalizeE
                 setup.calibration.clone(),
             )?))
         }
-        "nlls" => Built::Causal(Box::new(NonlinearLs::planar(layout, h, nlls_params(spec)?)?)),
+        "nlls" => Built::Causal(Box::new(NonlinearLs::planar(
+            layout,
+            h,
+            nlls_params(spec)?,
+        )?)),
         "ekf" => Built::Causal(Box::new(RangeEkf::new(layout, h, ekf_params(spec)?)?)),
         "rts" => Built::Offline(Box::new(RtsSmoother::new(layout, h, ekf_params(spec)?)?)),
         other => {

@@ -15,7 +15,7 @@ const PAPER: [(&str, PathRows); 2] = [
             ("ls", 703.3, 283.0),
             ("calibrated", 360.2, 197.5),
             ("radial", 239.5, 171.6),
-            ("icf", 162.2, 107.8),
+            ("proposed", 162.2, 107.8),
             ("rwls", 623.9, 365.8),
             ("mhb", 801.8, 588.1),
         ],
@@ -26,7 +26,7 @@ const PAPER: [(&str, PathRows); 2] = [
             ("ls", 610.2, 235.9),
             ("calibrated", 314.8, 162.0),
             ("radial", 212.8, 146.5),
-            ("icf", 143.3, 91.2),
+            ("proposed", 143.3, 91.2),
             ("rwls", 547.6, 312.7),
             ("mhb", 686.1, 495.5),
         ],
@@ -66,7 +66,8 @@ fn paper_tables_are_reproduced_over_20_seeds() {
     );
 }
 
-/// The JSON has exactly the documented shape: two paths, six outputs, four figures each, all finite and
+/// The JSON has exactly the documented shape: two paths, the paper's six outputs and the two
+/// estimators beyond it, four figures each, all finite and
 /// ordered min ≤ mean ≤ max.
 #[test]
 fn paper_json_has_the_documented_shape() {
@@ -79,7 +80,16 @@ fn paper_json_has_the_documented_shape() {
         let methods = path.as_object().unwrap();
         assert_eq!(
             methods.keys().collect::<Vec<_>>(),
-            ["calibrated", "icf", "ls", "mhb", "radial", "rwls"]
+            [
+                "calibrated",
+                "ekf",
+                "ls",
+                "mhb",
+                "nlls",
+                "proposed",
+                "radial",
+                "rwls"
+            ]
         );
         for stats in methods.values() {
             let s = stats.as_object().unwrap();

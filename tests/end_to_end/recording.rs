@@ -8,7 +8,7 @@ use std::collections::BTreeMap;
 use foxglove::Decode as _;
 use foxglove::messages as fg;
 use uwb_sim::record::read::Recording;
-use uwb_sim::record::topics::{self, ErrorMessage, RangesMessage};
+use uwb_sim::record::topics::{self, ErrorMessage, OdometryMessage, RangesMessage};
 
 use crate::common::*;
 use crate::uwbsim;
@@ -57,6 +57,7 @@ fn check_decodes(r: &Recording) {
             "foxglove.PoseInFrame" => drop(fg::PoseInFrame::decode(data).unwrap()),
             "uwbsim.Ranges" => drop(serde_json::from_slice::<RangesMessage>(data).unwrap()),
             "uwbsim.Errors" => drop(serde_json::from_slice::<ErrorMessage>(data).unwrap()),
+            "uwbsim.Odometry" => drop(serde_json::from_slice::<OdometryMessage>(data).unwrap()),
             other => panic!("unexpected schema {other} on {}", c.topic),
         }
         let expected = if c.schema_encoding == "protobuf" {

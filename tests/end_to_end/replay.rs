@@ -179,8 +179,15 @@ fn bad_replay_inputs_get_one_clear_line() {
     assert!(e.contains("fake.mcap") && e.contains("MCAP"), "{e}");
     let e = uwbsim(&["replay", dir.join("absent.mcap").to_str().unwrap()]).unwrap_err();
     assert!(e.contains("absent.mcap"), "{e}");
-    let e = uwbsim(&["replay", fake.to_str().unwrap(), "--estimators", "kalman"]).unwrap_err();
-    assert!(e.contains("kalman") && e.contains("proposed"), "{e}");
+    let case = uwb_sim::validate::default_data_dir()
+        .join("hanyang-outdoor-uwb/Dynamic_measurements/LOS/Trajectory_A/Case_1");
+    let e = uwbsim(&["replay", case.to_str().unwrap(), "--estimators", "kalman"]).unwrap_err();
+    assert!(
+        e.contains("kalman") && e.contains("proposed") && e.contains("ekf"),
+        "{e}"
+    );
+    let e = uwbsim(&["run", "--no-record", "--estimators", "rts"]).unwrap_err();
+    assert!(e.contains("rts") && e.contains("offline"), "{e}");
     let other = dir.join("notes.txt");
     std::fs::write(&other, "x").unwrap();
     let e = uwbsim(&["replay", other.to_str().unwrap()]).unwrap_err();

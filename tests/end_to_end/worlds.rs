@@ -24,7 +24,10 @@ fn run(
     }
     let scenario = Scenario::load(&repo().join("worlds").join(name)).unwrap();
     let mut sim = Simulation::new(&scenario, seed).unwrap();
-    let mut c = Counter(RunReport::for_methods(sim.method_names()), Default::default());
+    let mut c = Counter(
+        RunReport::for_methods(sim.method_names()),
+        Default::default(),
+    );
     sim.run(duration.unwrap_or(scenario.config.duration_s), &mut c);
     (c.0, c.1)
 }

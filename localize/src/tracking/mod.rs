@@ -215,7 +215,10 @@ impl RangeEkf {
         let (g, shift) = self.transition(dt);
         let q = self.params.accel_psd;
         let odometry_var = self.twist.map(|_| {
-            let (sv, sw) = (self.params.odometry_speed_sd, self.params.odometry_yaw_rate_sd);
+            let (sv, sw) = (
+                self.params.odometry_speed_sd,
+                self.params.odometry_yaw_rate_sd,
+            );
             (sv * sv, sw * sw)
         });
         let bias_var = self.params.bias_walk * self.params.bias_walk * dt;
@@ -283,7 +286,11 @@ impl RangeEkf {
         let (dx, dy) = (x[0] - a.x, x[1] - a.y);
         let d = (dx * dx + dy * dy + dz * dz).sqrt();
         let bias = bias_index.map_or(0.0, |b| x[b]);
-        let (hx, hy) = if d > 0.0 { (dx / d, dy / d) } else { (0.0, 0.0) };
+        let (hx, hy) = if d > 0.0 {
+            (dx / d, dy / d)
+        } else {
+            (0.0, 0.0)
+        };
         // P Hᵀ: H has entries at x, y and the anchor's bias.
         let ph = &mut self.scratch_ph;
         for j in 0..n {

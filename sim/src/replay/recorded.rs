@@ -96,27 +96,30 @@ pub fn read_recorded(path: &Path) -> Result<RecordedRun, RecordedError> {
         .map_err(|e| content("metadata calibration_json", e.to_string()))?;
 
     // Recordings that list their estimators' specs replay them with their parameters; else by name.
-    let estimators: Vec<EstimatorSpec> = match recording.meta(topics::metadata::LOCALIZER, "estimators_json") {
-        Some(json) if !json.is_empty() => serde_json::from_str(json)
-            .map_err(|e| content("metadata estimators_json", e.to_string()))?,
-        _ => meta("estimators")?
-            .split(',')
-            .filter(|n| !n.is_empty())
-            .map(EstimatorSpec::named)
-            .collect(),
-    };
+    let estimators: Vec<EstimatorSpec> =
+        match recording.meta(topics::metadata::LOCALIZER, "estimators_json") {
+            Some(json) if !json.is_empty() => serde_json::from_str(json)
+                .map_err(|e| content("metadata estimators_json", e.to_string()))?,
+            _ => meta("estimators")?
+                .split(',')
+                .filter(|n| !n.is_empty())
+                .map(EstimatorSpec::named)
+                .collect(),
+        };
     let mut odometry = std::collections::BTreeMap::new();
     for (k, m) in recording.on_topic(topics::ODOMETRY).enumerate() {
-        let o: OdometryMessage = serde_json::from_slice(&m.data).map_err(|x| {
-            content(&format!("{} message {k}", topics::ODOMETRY), x.to_string())
-        })?;
-        odometry.insert(o.t_s.to_bits(), Odometry {
-            t0: o.t0_s,
-            t1: o.t_s,
-            dx: o.dx_m,
-            dy: o.dy_m,
-            dyaw: o.dyaw_rad,
-        });
+        let o: OdometryMessage = serde_json::from_slice(&m.data)
+            .map_err(|x| content(&format!("{} message {k}", topics::ODOMETRY), x.to_string()))?;
+        odometry.insert(
+            o.t_s.to_bits(),
+            Odometry {
+                t0: o.t0_s,
+                t1: o.t_s,
+                dx: o.dx_m,
+                dy: o.dy_m,
+                dyaw: o.dyaw_rad,
+            },
+        );
     }
     let ranges: Vec<_> = recording.on_topic(topics::RANGES).collect();
     let errors: Vec<_> = recording.on_topic(topics::ERRORS).collect();

@@ -13,9 +13,9 @@ use super::outputs::STATS;
 use crate::rng::stream_rng;
 use crate::run::{default_specs, select_specs};
 use crate::scenario::estimators::{EstimatorEntry, specs_of};
-use uwb_localize::EstimatorSpec;
 use crate::scenario::spans::line_col;
 use crate::scenario::{Scenario, ScenarioError};
+use uwb_localize::EstimatorSpec;
 
 /// Why a study file was refused. One line, naming the file and place.
 #[derive(Debug, thiserror::Error)]
@@ -356,7 +356,8 @@ fn plan(
     let estimator_specs = match &config.estimators {
         None => world_specs,
         Some(list) => {
-            let fail = |reason: String| at(&text, file, list.span(), format!("estimators: {reason}"));
+            let fail =
+                |reason: String| at(&text, file, list.span(), format!("estimators: {reason}"));
             let mut specs = Vec::new();
             for entry in list.get_ref() {
                 let spec = match entry {

@@ -328,7 +328,10 @@ pub(crate) fn group_frames(
     frames.extend(current.map(|(_, frame)| frame));
     for f in &mut frames {
         let t = f.t_s;
-        f.times.iter_mut().filter(|x| x.is_nan()).for_each(|x| *x = t);
+        f.times
+            .iter_mut()
+            .filter(|x| x.is_nan())
+            .for_each(|x| *x = t);
         if !any_levels {
             f.levels.clear();
         }
