@@ -90,6 +90,7 @@ EXPECTED_SCHEMAS = [
     ("/truth/*", "protobuf", "foxglove.PoseInFrame", "protobuf"),
     ("/uwb/ranges", "jsonschema", None, "json"),
     ("/metrics/error", "jsonschema", None, "json"),
+    ("/robot/odometry", "jsonschema", None, "json"),
 ]
 
 # One message per simulation update on each of these.

@@ -10,8 +10,8 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
 use std::hint::black_box;
 use uwb_localize::{
-    AnchorLayout, Calibration, ComponentWise, Estimator, LeastSquares, ModifiedHyperbolic,
-    RangeFrame, ResidualWeighted,
+    AnchorLayout, Calibration, ComponentWise, EkfParams, Estimator, LeastSquares,
+    ModifiedHyperbolic, NllsParams, NonlinearLs, RangeEkf, RangeFrame, ResidualWeighted,
 };
 
 fn frames(layout: &AnchorLayout, n: usize) -> Vec<RangeFrame> {
@@ -79,5 +79,49 @@ fn estimators(c: &mut Criterion) {
     );
 }
 
-criterion_group!(benches, estimators);
+/// The EKF per range update: each frame's four ranges at their own slot times (prediction and update
+/// per range), the track started again at each pass over the frames.
+fn ekf(c: &mut Criterion) {
+    let layout = AnchorLayout::rectangle(0.502, 0.510, 0.594).expect("layout");
+    let frames: Vec<RangeFrame> = frames(&layout, 1000)
+        .into_iter()
+        .map(|f| {
+            let t = f.t;
+            f.with_times((0..4).map(|i| t + 0.025 * i as f64).collect())
+        })
+        .map(|mut f| {
+            f.t += 0.075;
+            f
+        })
+        .collect();
+    let mut group = c.benchmark_group("estimate");
+    group.throughput(Throughput::Elements(4 * frames.len() as u64));
+    for (name, params) in [
+        ("ekf_per_range", EkfParams::default()),
+        (
+            "ekf_bias_states_per_range",
+            EkfParams {
+                bias_states: true,
+                ..EkfParams::default()
+            },
+        ),
+    ] {
+        let mut est = RangeEkf::new(layout.clone(), 0.594, params).expect("ekf");
+        group.bench_function(name, |b| {
+            b.iter(|| {
+                est.reset();
+                let mut acc = 0.0;
+                for f in &frames {
+                    acc += est.estimate(black_box(f)).map_or(0.0, |e| e.position.x);
+                }
+                black_box(acc)
+            })
+        });
+    }
+    group.finish();
+    let nlls = NonlinearLs::planar(layout.clone(), 0.594, NllsParams::default()).expect("nlls");
+    bench_estimator(c, "nlls", &frames, nlls);
+}
+
+criterion_group!(benches, estimators, ekf);
 criterion_main!(benches);

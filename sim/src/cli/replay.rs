@@ -19,7 +19,7 @@ pub struct ReplayArgs {
     /// What to replay: an uwbsim recording (`.mcap`), a range log (`.csv`, with `--anchors`), or a
     /// Hanyang dynamic case folder (with `A<id>.csv` files and `trajectory.csv`).
     pub input: PathBuf,
-    /// Estimators to run, comma-separated: built-in names (`uwbsim estimators` lists them) or a
+    /// Estimators to run, comma-separated: built-in names (ls, rwls, mhb, proposed, nlls, ekf, rts) or a
     /// recording's own (default: a recording's own estimators; every built-in for a log).
     #[arg(long, value_delimiter = ',')]
     pub estimators: Vec<String>,

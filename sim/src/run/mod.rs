@@ -395,6 +395,32 @@ impl Simulation {
     /// beside built-in ones); build them on [`Simulation::layout`], [`Simulation::assumed_tag_height`]
     /// and [`Simulation::calibration`]. Names must be valid ([`uwb_localize::registry::check_name`])
     /// and unique.
+    ///
+    /// ```
+    /// use uwb_localize::{Estimate, Estimator, LeastSquares, LocalizeError, RangeFrame};
+    /// use uwb_sim::run::{NamedEstimator, RunReport, Simulation};
+    /// use uwb_sim::scenario::Scenario;
+    ///
+    /// /// A user's estimator: LS with its fix pulled halfway towards the robot.
+    /// struct Halfway(LeastSquares);
+    /// impl Estimator for Halfway {
+    ///     fn estimate(&mut self, frame: &RangeFrame) -> Result<Estimate, LocalizeError> {
+    ///         let mut e = self.0.estimate(frame)?;
+    ///         e.position.x *= 0.5;
+    ///         e.position.y *= 0.5;
+    ///         Ok(e)
+    ///     }
+    /// }
+    ///
+    /// let scenario = Scenario::load("../worlds/hall_follow.toml".as_ref())?;
+    /// let mut sim = Simulation::new(&scenario, 1)?;
+    /// let ls = LeastSquares::planar(sim.layout().clone(), sim.assumed_tag_height())?;
+    /// sim.set_estimators(vec![NamedEstimator::new("halfway", Box::new(Halfway(ls)))])?;
+    /// let mut report = RunReport::for_methods(sim.method_names());
+    /// sim.run(5.0, &mut report);
+    /// assert_eq!(report.methods(), ["halfway"]);
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
     pub fn set_estimators(&mut self, estimators: Vec<NamedEstimator>) -> Result<(), LocalizeError> {
         for (i, e) in estimators.iter().enumerate() {
             uwb_localize::registry::check_name(&e.name)?;

@@ -17,7 +17,8 @@
 //!   and to the table in `SOURCE.md`; the files are followed, and the ranges agree with them (the
 //!   median range error is smaller that way);
 //! - range time = `field.stamp` (the measurement's own stamp; `%time` is when the recorder got it,
-//!   0.06–7 ms later); frame times are seconds since the earliest stamp of the case, computed in
+//!   0.06–7 ms later) less [`RANGE_DELAY_NS`], the delay of the ranges behind the RTK track; frame
+//!   times are seconds since the earliest stamp of the case, computed in
 //!   integer nanoseconds so that sub-millisecond differences survive;
 //! - rows of all anchors merged by time and grouped as [`super::csv_log::read_csv_log`] does, with a
 //!   [`FRAME_WINDOW_S`] window;
@@ -36,6 +37,13 @@ use super::common::{InputError, Sample, Table, Track, at, group_frames, read_tex
 
 /// The dataset's folder under the data folder.
 pub const DATASET_DIR: &str = "hanyang-outdoor-uwb";
+/// How much later a range's `field.stamp` is than the tag position it measured, ns. The ranges trail
+/// the RTK track: the logged range values sit on a 1/3 grid and their outliers repeat three times, the
+/// mark of a three-sample average (≈ 0.1 s at 10 Hz), and the recording path adds the rest. Fitted on
+/// the LOS case (the delay that minimises the inlier range residual against the track, −0.180 s) and
+/// checked on the NLOS case, which it was not fitted to (its inlier residual falls from 0.131 m to
+/// 0.084 m; its own best delay is 0.165 s). Range times are the stamps less this delay.
+pub const RANGE_DELAY_NS: i128 = 180_000_000;
 /// Tag height, m (`SOURCE.md`).
 pub const TAG_HEIGHT_M: f64 = 1.0;
 /// Frame window, s: the tag ranges the anchors at 10 Hz, one cycle's rows within ~35 ms, cycles
@@ -135,7 +143,7 @@ pub fn read_hanyang(case_dir: &Path) -> Result<RangeLog, InputError> {
     let seconds = |ns: i128| (ns - t0) as f64 * 1e-9;
     let mut frames = group_frames(
         rows.iter().map(|&(t, anchor, range_m, levels)| Sample {
-            t_s: seconds(t),
+            t_s: seconds(t - RANGE_DELAY_NS),
             anchor,
             range_m,
             levels,
