@@ -47,7 +47,7 @@ impl Observer for Both {
 fn record(s: &Scenario, seconds: f64, path: &Path) -> u64 {
     let mut sim = Simulation::new(s, 1).expect("sim");
     let recorder = Recorder::create(path, &sim, &info(s, seconds)).expect("recorder");
-    let mut both = Both(RunReport::default(), recorder);
+    let mut both = Both(RunReport::for_methods(sim.method_names()), recorder);
     let progress = sim.run(seconds, &mut both);
     both.1.finish(progress).expect("finish").bytes
 }
@@ -72,7 +72,7 @@ fn recording_overhead(c: &mut Criterion) {
         group.bench_function(format!("unrecorded_{seconds}s"), |b| {
             b.iter(|| {
                 let mut sim = Simulation::new(&s, 1).expect("sim");
-                let mut report = RunReport::default();
+                let mut report = RunReport::for_methods(sim.method_names());
                 sim.run(seconds, &mut report);
                 black_box(report.summary_json())
             })
@@ -86,7 +86,7 @@ fn recording_overhead(c: &mut Criterion) {
     // Replay: re-estimate a 600 s recording (6000 updates) already read into memory.
     record(&s, 600.0, &path);
     let run = read_recorded(&path).expect("read");
-    let selected: Vec<usize> = (0..4).collect();
+    let selected = run.estimators.clone();
     let mut group = c.benchmark_group("replay");
     group.throughput(Throughput::Elements(run.updates.len() as u64));
     group.sample_size(10);
