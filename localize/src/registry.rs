@@ -71,6 +71,8 @@ pub struct Kind {
     pub params: &'static [&'static str],
 }
 
+const NLLS_PARAMS: &[&str] = &["range_sd_m", "max_dop", "max_iterations"];
+
 const EKF_PARAMS: &[&str] = &[
     "accel_psd",
     "range_sd_m",
@@ -123,7 +125,7 @@ pub const KINDS: &[Kind] = &[
         summary: "nonlinear least squares on the ranges (Levenberg-Marquardt), with DOP and covariance",
         paper: false,
         offline: false,
-        params: &["range_sd_m", "max_dop", "max_iterations"],
+        params: NLLS_PARAMS,
     },
     Kind {
         name: "ekf",
@@ -304,7 +306,7 @@ fn nlls_params(spec: &EstimatorSpec) -> Result<NllsParams, LocalizeError> {
     r.number("range_sd_m", &mut p.range_sd_m)?;
     r.number("max_dop", &mut p.max_dop)?;
     r.count("max_iterations", &mut p.max_iterations)?;
-    r.finish(&["range_sd_m", "max_dop", "max_iterations"])?;
+    r.finish(NLLS_PARAMS)?;
     p.validate()?;
     Ok(p)
 }

@@ -162,13 +162,13 @@ impl RangeEkf {
         x[1] = fix.position.y;
         let mut p = DMatrix::zeros(n, n);
         let var = self.params.range_sd_m * self.params.range_sd_m;
-        // The fix's own covariance, floored so a lucky geometry does not make the start overconfident.
-        let floor = var;
+        // The fix's own covariance, its variances floored at one range variance so a lucky geometry
+        // does not make the start overconfident.
         for r in 0..2 {
             for c in 0..2 {
                 p[(r, c)] = fix.unit_covariance[(r, c)] * var;
             }
-            p[(r, r)] = p[(r, r)].max(floor);
+            p[(r, r)] = p[(r, r)].max(var);
         }
         let sv = self.params.initial_speed_sd * self.params.initial_speed_sd;
         p[(2, 2)] = sv;
@@ -328,7 +328,7 @@ impl RangeEkf {
         verdict
     }
 
-    /// Makes sure a step exists at the current state for a frame to point at, and returns its index.
+    /// Remembers the last step as the current frame's estimate (when recording for the smoother).
     fn mark_frame(&mut self) {
         let index = self.history.as_ref().map(|h| h.len().wrapping_sub(1));
         if self.history.is_some() {
