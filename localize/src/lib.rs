@@ -24,6 +24,10 @@
 //!   ego-motion from [`Odometry`];
 //! - [`RtsSmoother`]: the Rauch–Tung–Striebel smoother over that filter, offline ([`Smoother`]).
 //!
+//! - [`RangeCalibration`]: per-anchor range biases as a function of bearing and distance, fitted from a
+//!   calibration walk or a log with truth, removed by the methods above ([`RangeCorrected`] wraps any
+//!   other estimator in it).
+//!
 //! [`registry`] names every method once and builds one from a name and parameters.
 //!
 //! ```
@@ -40,6 +44,7 @@
 //! ```
 
 pub mod component_wise;
+mod corrected;
 mod error;
 mod estimate;
 mod estimator;
@@ -50,6 +55,7 @@ pub mod math;
 mod mhb;
 pub mod nlls;
 mod observation;
+pub mod range_calibration;
 pub mod registry;
 mod rwls;
 mod subset_solver;
@@ -58,6 +64,7 @@ pub mod tracking;
 pub use component_wise::{
     Calibration, CalibrationPoint, ComplementaryFilter, ComponentWise, Stages,
 };
+pub use corrected::RangeCorrected;
 pub use error::LocalizeError;
 pub use estimate::Estimate;
 pub use estimator::Estimator;
@@ -66,6 +73,7 @@ pub use layout::{AnchorLayout, MAX_ANCHORS};
 pub use ls::{LeastSquares, paper_closed_form};
 pub use mhb::{ModifiedHyperbolic, Triple};
 pub use nlls::{NllsParams, NonlinearLs};
+pub use range_calibration::{RangeCalibration, RangeCorrection, RangeSample};
 pub use registry::{Built, EstimatorSpec, ParamValue, Setup};
 pub use rwls::ResidualWeighted;
 pub use tracking::{EkfParams, RangeEkf, RangeVerdict, RtsSmoother, Smoother};

@@ -13,6 +13,7 @@ use nalgebra::{SMatrix, SVector};
 
 use crate::ls::{Dimension, LeastSquares};
 use crate::math::{Matrix2, Point3, Real};
+use crate::range_calibration::RangeCorrection;
 use crate::{AnchorLayout, Estimate, Estimator, LocalizeError, RangeFrame};
 
 /// Parameters of [`NonlinearLs`], with documented defaults.
@@ -176,6 +177,7 @@ fn geometry<const D: usize>(
 pub struct NonlinearLs {
     linear: LeastSquares,
     params: NllsParams,
+    correction: Option<RangeCorrection>,
 }
 
 impl NonlinearLs {
@@ -189,6 +191,7 @@ impl NonlinearLs {
         Ok(Self {
             linear: LeastSquares::planar(layout, tag_height)?,
             params,
+            correction: None,
         })
     }
 
@@ -198,7 +201,15 @@ impl NonlinearLs {
         Ok(Self {
             linear: LeastSquares::spatial(layout)?,
             params,
+            correction: None,
         })
+    }
+
+    /// The same solver removing each range's bias ([`crate::range_calibration`]): it solves the raw
+    /// ranges, corrects them at that fix, and solves again from there.
+    pub fn with_correction(mut self, correction: RangeCorrection) -> Self {
+        self.correction = Some(correction);
+        self
     }
 
     /// The parameters.
@@ -219,6 +230,21 @@ impl NonlinearLs {
         start: Option<Point3>,
     ) -> Result<Solution, LocalizeError> {
         frame.validate(self.linear.layout().len())?;
+        let first = self.solve_ranges(frame, start)?;
+        match &self.correction {
+            None => Ok(first),
+            Some(c) => {
+                let corrected = c.correct(frame, &first.position);
+                self.solve_ranges(&corrected, Some(first.position))
+            }
+        }
+    }
+
+    fn solve_ranges(
+        &mut self,
+        frame: &RangeFrame,
+        start: Option<Point3>,
+    ) -> Result<Solution, LocalizeError> {
         match self.linear.dimension() {
             Dimension::Planar { tag_height } => self.solve_planar(frame, tag_height, start),
             Dimension::Spatial => self.solve_spatial(frame, start),

@@ -8,8 +8,10 @@
 
 use std::collections::BTreeMap;
 
+use crate::corrected::RangeCorrected;
 use crate::math::Real;
 use crate::nlls::{NllsParams, NonlinearLs};
+use crate::range_calibration::{RangeCalibration, RangeCorrection};
 use crate::tracking::{EkfParams, RangeEkf, RtsSmoother, Smoother};
 use crate::{
     AnchorLayout, Calibration, ComponentWise, Estimator, LeastSquares, LocalizeError,
@@ -71,7 +73,14 @@ pub struct Kind {
     pub params: &'static [&'static str],
 }
 
-const NLLS_PARAMS: &[&str] = &["range_sd_m", "max_dop", "max_iterations"];
+/// The switch every kind takes: remove each range's per-anchor bias with the run's
+/// [`RangeCalibration`] (see [`crate::range_calibration`]). On by default for the kinds beyond the
+/// paper, off for the paper's four (whose calibration is Eq. 10).
+pub const RANGE_CALIBRATION: &str = "range_calibration";
+
+const PAPER_PARAMS: &[&str] = &[RANGE_CALIBRATION];
+
+const NLLS_PARAMS: &[&str] = &["range_sd_m", "max_dop", "max_iterations", RANGE_CALIBRATION];
 
 const EKF_PARAMS: &[&str] = &[
     "accel_psd",
@@ -88,6 +97,7 @@ const EKF_PARAMS: &[&str] = &[
     "initial_speed_sd",
     "odometry_speed_sd",
     "odometry_yaw_rate_sd",
+    RANGE_CALIBRATION,
 ];
 
 /// Every built-in kind, in report order.
@@ -97,28 +107,28 @@ pub const KINDS: &[Kind] = &[
         summary: "linear least squares, paper Eq. (4)",
         paper: true,
         offline: false,
-        params: &[],
+        params: PAPER_PARAMS,
     },
     Kind {
         name: "rwls",
         summary: "residual-weighted LS over anchor subsets (paper ref. 27)",
         paper: true,
         offline: false,
-        params: &[],
+        params: PAPER_PARAMS,
     },
     Kind {
         name: "mhb",
         summary: "modified hyperbolic positioning (paper ref. 28)",
         paper: true,
         offline: false,
-        params: &[],
+        params: PAPER_PARAMS,
     },
     Kind {
         name: "proposed",
         summary: "the paper's component-wise method: calibration, radial correction, ICF",
         paper: true,
         offline: false,
-        params: &[],
+        params: PAPER_PARAMS,
     },
     Kind {
         name: "nlls",
@@ -145,6 +155,31 @@ pub const KINDS: &[Kind] = &[
 
 /// The estimators a run feeds when its world names none: every causal kind, in [`KINDS`] order.
 pub const DEFAULT_ESTIMATORS: &[&str] = &["ls", "rwls", "mhb", "proposed", "nlls", "ekf"];
+
+/// The name of the extra row: the proposed method on ranges with their per-anchor bias removed.
+pub const PROPOSED_RANGE_CALIBRATED: &str = "proposed_rcal";
+
+/// The default estimators as specs: [`DEFAULT_ESTIMATORS`], and with a range calibration also
+/// [`PROPOSED_RANGE_CALIBRATED`] after `proposed`.
+pub fn default_specs(range_calibrated: bool) -> Vec<EstimatorSpec> {
+    let mut specs = Vec::new();
+    for name in DEFAULT_ESTIMATORS {
+        specs.push(EstimatorSpec::named(name));
+        if range_calibrated && *name == "proposed" {
+            specs.push(proposed_range_calibrated());
+        }
+    }
+    specs
+}
+
+/// The spec of [`PROPOSED_RANGE_CALIBRATED`].
+pub fn proposed_range_calibrated() -> EstimatorSpec {
+    EstimatorSpec {
+        name: PROPOSED_RANGE_CALIBRATED.to_string(),
+        kind: "proposed".to_string(),
+        params: BTreeMap::from([(RANGE_CALIBRATION.to_string(), ParamValue::Bool(true))]),
+    }
+}
 
 /// The kind called `name`.
 pub fn kind(name: &str) -> Option<&'static Kind> {
@@ -188,6 +223,8 @@ pub struct Setup<'a> {
     pub tag_height: Real,
     /// The initial bias calibration (the component-wise method's).
     pub calibration: &'a Calibration,
+    /// Per-anchor range biases, where the run or log has them.
+    pub range_calibration: Option<&'a RangeCalibration>,
 }
 
 /// A built estimator: causal (frame by frame) or offline (the whole log at once).
@@ -278,9 +315,11 @@ impl<'a> ParamReader<'a> {
     }
 }
 
-fn ekf_params(spec: &EstimatorSpec) -> Result<EkfParams, LocalizeError> {
+fn ekf_params(spec: &EstimatorSpec) -> Result<(EkfParams, bool), LocalizeError> {
     let mut p = EkfParams::default();
     let mut r = ParamReader::new(spec);
+    let mut corrected = true;
+    r.flag(RANGE_CALIBRATION, &mut corrected)?;
     r.number("accel_psd", &mut p.accel_psd)?;
     r.number("range_sd_m", &mut p.range_sd_m)?;
     r.number("gate_sigma", &mut p.gate_sigma)?;
@@ -297,18 +336,29 @@ fn ekf_params(spec: &EstimatorSpec) -> Result<EkfParams, LocalizeError> {
     r.number("odometry_yaw_rate_sd", &mut p.odometry_yaw_rate_sd)?;
     r.finish(EKF_PARAMS)?;
     p.validate()?;
-    Ok(p)
+    Ok((p, corrected))
 }
 
-fn nlls_params(spec: &EstimatorSpec) -> Result<NllsParams, LocalizeError> {
+fn nlls_params(spec: &EstimatorSpec) -> Result<(NllsParams, bool), LocalizeError> {
     let mut p = NllsParams::default();
     let mut r = ParamReader::new(spec);
+    let mut corrected = true;
+    r.flag(RANGE_CALIBRATION, &mut corrected)?;
     r.number("range_sd_m", &mut p.range_sd_m)?;
     r.number("max_dop", &mut p.max_dop)?;
     r.count("max_iterations", &mut p.max_iterations)?;
     r.finish(NLLS_PARAMS)?;
     p.validate()?;
-    Ok(p)
+    Ok((p, corrected))
+}
+
+/// A paper kind's only parameter, the range-calibration switch (off by default).
+fn paper_params(spec: &EstimatorSpec) -> Result<bool, LocalizeError> {
+    let mut r = ParamReader::new(spec);
+    let mut corrected = false;
+    r.flag(RANGE_CALIBRATION, &mut corrected)?;
+    r.finish(PAPER_PARAMS)?;
+    Ok(corrected)
 }
 
 /// M-HB's triple: the paper's (A3–A4, A1) on a four-anchor layout, else the first three anchors.
@@ -344,36 +394,66 @@ pub fn build(spec: &EstimatorSpec, setup: &Setup<'_>) -> Result<Built, LocalizeE
     };
     let layout = setup.layout.clone();
     let h = setup.tag_height;
-    let plain = |spec: &EstimatorSpec| ParamReader::new(spec).finish(&[]);
+    // The run's range calibration bound to this layout, when the spec asks for it and there is one.
+    let correction = |wanted: bool| -> Result<Option<RangeCorrection>, LocalizeError> {
+        match (wanted, setup.range_calibration) {
+            (true, Some(c)) => c.for_layout(setup.layout).map(Some),
+            _ => Ok(None),
+        }
+    };
+    let paper =
+        |estimator: Box<dyn Estimator>, spec: &EstimatorSpec| -> Result<Built, LocalizeError> {
+            Ok(Built::Causal(match correction(paper_params(spec)?)? {
+                Some(c) => Box::new(RangeCorrected::new(
+                    estimator,
+                    c,
+                    LeastSquares::planar(layout.clone(), h)?,
+                )),
+                None => estimator,
+            }))
+        };
     Ok(match kind.name {
-        "ls" => {
-            plain(spec)?;
-            Built::Causal(Box::new(LeastSquares::planar(layout, h)?))
-        }
-        "rwls" => {
-            plain(spec)?;
-            Built::Causal(Box::new(ResidualWeighted::new(layout, h)?))
-        }
+        "ls" => paper(Box::new(LeastSquares::planar(layout.clone(), h)?), spec)?,
+        "rwls" => paper(Box::new(ResidualWeighted::new(layout.clone(), h)?), spec)?,
         "mhb" => {
-            plain(spec)?;
             let triple = mhb_triple(&layout);
-            Built::Causal(Box::new(ModifiedHyperbolic::new(layout, h, triple)?))
+            paper(
+                Box::new(ModifiedHyperbolic::new(layout.clone(), h, triple)?),
+                spec,
+            )?
         }
-        "proposed" => {
-            plain(spec)?;
-            Built::Causal(Box::new(ComponentWise::new(
-                layout,
+        "proposed" => paper(
+            Box::new(ComponentWise::new(
+                layout.clone(),
                 h,
                 setup.calibration.clone(),
-            )?))
+            )?),
+            spec,
+        )?,
+        "nlls" => {
+            let (params, wanted) = nlls_params(spec)?;
+            let mut e = NonlinearLs::planar(layout, h, params)?;
+            if let Some(c) = correction(wanted)? {
+                e = e.with_correction(c);
+            }
+            Built::Causal(Box::new(e))
         }
-        "nlls" => Built::Causal(Box::new(NonlinearLs::planar(
-            layout,
-            h,
-            nlls_params(spec)?,
-        )?)),
-        "ekf" => Built::Causal(Box::new(RangeEkf::new(layout, h, ekf_params(spec)?)?)),
-        "rts" => Built::Offline(Box::new(RtsSmoother::new(layout, h, ekf_params(spec)?)?)),
+        "ekf" => {
+            let (params, wanted) = ekf_params(spec)?;
+            let mut e = RangeEkf::new(layout, h, params)?;
+            if let Some(c) = correction(wanted)? {
+                e = e.with_correction(c);
+            }
+            Built::Causal(Box::new(e))
+        }
+        "rts" => {
+            let (params, wanted) = ekf_params(spec)?;
+            let mut e = RtsSmoother::new(layout, h, params)?;
+            if let Some(c) = correction(wanted)? {
+                e = e.with_correction(c);
+            }
+            Built::Offline(Box::new(e))
+        }
         other => {
             return Err(LocalizeError::invalid(
                 "estimator",
@@ -398,6 +478,7 @@ pub fn check_specs(specs: &[EstimatorSpec]) -> Result<(), LocalizeError> {
         layout: &layout,
         tag_height: 1.0,
         calibration: &calibration,
+        range_calibration: None,
     };
     for (i, s) in specs.iter().enumerate() {
         if specs[..i].iter().any(|o| o.name == s.name) {

@@ -286,6 +286,7 @@ fn bad_input_is_refused() {
         layout: &layout,
         tag_height: 0.6,
         calibration: &calibration,
+        range_calibration: None,
     };
     let unknown = registry::build(&EstimatorSpec::named("kalman"), &setup).unwrap_err();
     assert!(unknown.to_string().contains("kalman") && unknown.to_string().contains("ekf"));

@@ -419,7 +419,7 @@ fn a_link_held_still_gives_what_fresh_evaluations_give() {
         ("warehouse.toml", 5.0),
         ("warehouse.toml", 27.0),
         ("warehouse.toml", 16.5),
-        ("office.toml", 15.7),
+        ("office.toml", 18.9),
         ("hall_follow.toml", 10.0),
         ("crowd.toml", 6.0),
     ] {

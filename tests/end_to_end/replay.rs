@@ -46,11 +46,12 @@ fn replaying_a_recording_reproduces_its_runs_table_exactly() {
             "proposed,ls",
         ])
         .unwrap();
+        // Rows compared by their fields: the label column's width follows the longest name shown.
         let rows = |t: &str, m: &str| -> Vec<String> {
             table(t)
                 .lines()
                 .filter(|l| l.starts_with(m))
-                .map(String::from)
+                .map(|l| l.split_whitespace().collect::<Vec<_>>().join(" "))
                 .collect()
         };
         for m in ["ls ", "proposed "] {

@@ -19,7 +19,7 @@
 //!
 //! Ranges are processed in the order of their exchange times, each after a prediction to its time, so
 //! the motion between the exchanges of one cycle is not smeared into one instant. The filter starts
-//! (and starts again after a run of rejected ranges or a long gap) from the [`NonlinearLs`] fix of a
+//! (and starts again when half of its recent ranges were rejected, or a long gap) from the [`NonlinearLs`] fix of a
 //! frame. With [`RangeEkf::recording`] it keeps every step for the Rauch–Tung–Striebel smoother.
 
 mod params;
@@ -32,6 +32,7 @@ use nalgebra::{DMatrix, DVector, Matrix4, Vector2, Vector4};
 
 use crate::math::{Matrix2, Point3, Real};
 use crate::nlls::{NllsParams, NonlinearLs};
+use crate::range_calibration::RangeCorrection;
 use crate::{AnchorLayout, Estimate, Estimator, LocalizeError, Odometry, RangeFrame};
 
 /// Slack on time order, s: stamps that round differently may run a nanosecond backwards.
@@ -70,12 +71,16 @@ pub struct RangeEkf {
     t: Real,
     /// Time of the last accepted range, s.
     last_accepted: Real,
-    rejected_run: usize,
+    /// The last verdicts, newest in bit 0 (1 = rejected), and how many of them are held.
+    recent: u64,
+    recent_len: usize,
     /// Robot twist (vx, vy, ω) from the latest odometry; `None` without odometry.
     twist: Option<(Vector2<Real>, Real)>,
     /// Each range's verdict in the last frame.
     verdicts: Vec<Option<RangeVerdict>>,
     history: Option<Vec<Step>>,
+    /// Per-anchor range biases to remove, at the predicted position.
+    correction: Option<RangeCorrection>,
     /// Index in `history` of each frame's final step (`None`: the frame gave no estimate).
     frame_steps: Vec<Option<usize>>,
     scratch_ph: DVector<Real>,
@@ -107,12 +112,22 @@ impl RangeEkf {
             state: None,
             t: Real::NEG_INFINITY,
             last_accepted: Real::NEG_INFINITY,
-            rejected_run: 0,
+            recent: 0,
+            recent_len: 0,
             twist: None,
             history: None,
+            correction: None,
             frame_steps: Vec::new(),
             scratch_ph: DVector::zeros(n),
         })
+    }
+
+    /// The same filter removing each range's bias ([`crate::range_calibration`]) at the predicted tag
+    /// position before its update (and in the fixes it starts from).
+    pub fn with_correction(mut self, correction: RangeCorrection) -> Self {
+        self.start = self.start.with_correction(correction.clone());
+        self.correction = Some(correction);
+        self
     }
 
     /// The same filter keeping every step, for [`RtsSmoother`].
@@ -142,7 +157,8 @@ impl RangeEkf {
     /// Forgets the track.
     pub fn reset(&mut self) {
         self.state = None;
-        self.rejected_run = 0;
+        self.recent = 0;
+        self.recent_len = 0;
     }
 
     fn dimension(&self) -> usize {
@@ -186,7 +202,8 @@ impl RangeEkf {
         self.state = Some((x, p));
         self.t = frame.t;
         self.last_accepted = frame.t;
-        self.rejected_run = 0;
+        self.recent = 0;
+        self.recent_len = 0;
         Ok(())
     }
 
@@ -285,7 +302,10 @@ impl RangeEkf {
         let n = x.len();
         let (dx, dy) = (x[0] - a.x, x[1] - a.y);
         let d = (dx * dx + dy * dy + dz * dz).sqrt();
-        let bias = bias_index.map_or(0.0, |b| x[b]);
+        let bias = bias_index.map_or(0.0, |b| x[b])
+            + self.correction.as_ref().map_or(0.0, |c| {
+                c.bias(i, &Point3::new(x[0], x[1], self.tag_height))
+            });
         let (hx, hy) = if d > 0.0 {
             (dx / d, dy / d)
         } else {
@@ -387,15 +407,17 @@ impl RangeEkf {
             self.predict(t.max(self.t));
             let verdict = self.update(i, r, frame.levels_of(i).map(|l| l.gap_db()));
             self.verdicts[i] = Some(verdict);
-            if verdict == RangeVerdict::Rejected {
-                self.rejected_run += 1;
-            } else {
-                self.rejected_run = 0;
+            let rejected = verdict == RangeVerdict::Rejected;
+            if !rejected {
                 self.last_accepted = t;
             }
+            let window = self.params.reset_after;
+            self.recent = ((self.recent << 1) | u64::from(rejected)) & (u64::MAX >> (64 - window));
+            self.recent_len = (self.recent_len + 1).min(window);
         }
         self.predict(frame.t);
-        if self.rejected_run >= self.params.reset_after {
+        let window = self.params.reset_after;
+        if self.recent_len == window && 2 * self.recent.count_ones() as usize >= window {
             // The track has lost the tag (or started on a bad fix): start again if this frame allows.
             if self.initialise(frame).is_ok() {
                 self.verdicts.iter_mut().for_each(|v| *v = None);

@@ -33,8 +33,10 @@ pub struct EkfParams {
     /// Gap above `nlos_gap_db` that adds one range SD, dB. Default 4 dB, so a range at APS006's NLOS
     /// threshold of 10 dB has twice the LOS SD.
     pub nlos_scale_db: Real,
-    /// Consecutive rejected ranges after which the filter starts again from the current frame's fix.
-    /// Default 8: two cycles of a four-anchor robot.
+    /// The filter starts again from the current frame's fix when at least half of the last
+    /// `reset_after` ranges were rejected (1 to 64). Default 8: two cycles of a four-anchor robot. Half,
+    /// not all: a track that has slid onto the mirror image of the tag across two anchors keeps
+    /// accepting those two while it rejects the others.
     pub reset_after: usize,
     /// Longest time without an accepted range before the filter starts again, s. Default 2 s: a
     /// person moves about as far as the position SD allows for in that time.
@@ -110,8 +112,8 @@ impl EkfParams {
         non_negative("bias_walk", self.bias_walk)?;
         non_negative("nlos_gap_db", self.nlos_gap_db)?;
         positive("nlos_scale_db", self.nlos_scale_db)?;
-        if self.reset_after == 0 {
-            return Err(LocalizeError::invalid("reset_after", "must be at least 1"));
+        if !(1..=64).contains(&self.reset_after) {
+            return Err(LocalizeError::invalid("reset_after", "must be 1 to 64"));
         }
         positive("max_coast_s", self.max_coast_s)?;
         positive("initial_speed_sd", self.initial_speed_sd)?;

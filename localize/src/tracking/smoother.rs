@@ -15,6 +15,7 @@ use nalgebra::{DMatrix, DVector};
 
 use super::{EkfParams, RangeEkf, Step};
 use crate::math::{Matrix2, Point3, Real};
+use crate::range_calibration::RangeCorrection;
 use crate::{AnchorLayout, Estimate, Estimator, LocalizeError, Odometry, RangeFrame};
 
 /// An estimator that needs the whole log before it answers (offline).
@@ -34,6 +35,7 @@ pub struct RtsSmoother {
     layout: AnchorLayout,
     tag_height: Real,
     params: EkfParams,
+    correction: Option<RangeCorrection>,
 }
 
 impl RtsSmoother {
@@ -48,7 +50,14 @@ impl RtsSmoother {
             layout,
             tag_height,
             params,
+            correction: None,
         })
+    }
+
+    /// The same smoother over a filter that removes each range's bias ([`RangeEkf::with_correction`]).
+    pub fn with_correction(mut self, correction: RangeCorrection) -> Self {
+        self.correction = Some(correction);
+        self
     }
 }
 
@@ -90,8 +99,11 @@ impl Smoother for RtsSmoother {
                 ),
             ));
         }
-        let mut filter =
-            RangeEkf::new(self.layout.clone(), self.tag_height, self.params)?.recording();
+        let mut filter = RangeEkf::new(self.layout.clone(), self.tag_height, self.params)?;
+        if let Some(c) = &self.correction {
+            filter = filter.with_correction(c.clone());
+        }
+        let mut filter = filter.recording();
         let mut filtered = Vec::with_capacity(frames.len());
         for (k, frame) in frames.iter().enumerate() {
             if let Some(Some(o)) = odometry.get(k) {

@@ -5,12 +5,12 @@ use std::path::{Path, PathBuf};
 
 use anyhow::Context;
 use clap::Args;
-use uwb_localize::Calibration;
+use uwb_localize::{Calibration, RangeCalibration};
 
 use crate::replay::input::{CsvLogOptions, RangeLog, read_csv_log, read_hanyang};
 use crate::replay::{
-    ReplayRecorder, default_log_specs, read_recorded, replay_log, replay_recorded,
-    select_estimators,
+    ReplayRecorder, default_log_specs, fit_range_calibration, read_recorded, replay_log,
+    replay_recorded, select_estimators,
 };
 
 /// Options of `uwbsim replay`.
@@ -41,6 +41,14 @@ pub struct ReplayArgs {
     /// Logs: the component-wise method's calibration (JSON, as saved by uwb-localize); default none.
     #[arg(long)]
     pub calibration: Option<PathBuf>,
+    /// Logs: a per-anchor range calibration (JSON, as `--fit-range-calibration` writes it) for the
+    /// estimators beyond the paper and the extra row `proposed_rcal`; default none.
+    #[arg(long)]
+    pub range_calibration: Option<PathBuf>,
+    /// Logs with truth: fit a per-anchor range calibration from this log (a calibration walk, or any
+    /// log with a truth track) and write it to this JSON file, for `--range-calibration` on other logs.
+    #[arg(long)]
+    pub fit_range_calibration: Option<PathBuf>,
 }
 
 enum Input {
@@ -90,6 +98,54 @@ fn load_calibration(path: Option<&Path>) -> anyhow::Result<Calibration> {
     serde_json::from_str(&text).with_context(|| format!("{}: not a calibration", path.display()))
 }
 
+fn load_range_calibration(path: Option<&Path>) -> anyhow::Result<Option<RangeCalibration>> {
+    let Some(path) = path else {
+        return Ok(None);
+    };
+    let text = std::fs::read_to_string(path)
+        .with_context(|| format!("{}: cannot read", path.display()))?;
+    serde_json::from_str(&text)
+        .map(Some)
+        .with_context(|| format!("{}: not a range calibration", path.display()))
+}
+
+/// Fits a range calibration from `log` and writes it to `path` (atomically); prints its table.
+fn fit_and_save(log: &RangeLog, path: &Path, out: &mut dyn Write) -> anyhow::Result<()> {
+    let calibration = fit_range_calibration(log)?;
+    let json = serde_json::to_string_pretty(&calibration)?;
+    crate::output::write_atomically(path, json.as_bytes())
+        .with_context(|| format!("{}: cannot write", path.display()))?;
+    writeln!(
+        out,
+        "range calibration fitted on {} → {}",
+        log.source,
+        path.display()
+    )?;
+    writeln!(
+        out,
+        "{:<8} {:>8} {:>8} {:>12} {:>14}  distance nodes m",
+        "anchor", "samples", "outliers", "raw RMS m", "residual RMS m"
+    )?;
+    for (name, a) in log.anchor_names.iter().zip(&calibration.anchors) {
+        writeln!(
+            out,
+            "{:<8} {:>8} {:>8} {:>12.3} {:>14.3}  {}",
+            name,
+            a.samples,
+            a.rejected,
+            a.raw_rms_m,
+            a.residual_rms_m,
+            a.distances_m
+                .iter()
+                .map(|d| format!("{d:.1}"))
+                .collect::<Vec<_>>()
+                .join(" ")
+        )?;
+    }
+    writeln!(out)?;
+    Ok(())
+}
+
 /// The replay's own recording, when `--out` asks for one.
 fn open_recorder(
     out: Option<&Path>,
@@ -132,8 +188,13 @@ pub(super) fn run(args: &ReplayArgs, out: &mut dyn Write) -> anyhow::Result<()> 
             let run = read_recorded(&args.input)?;
             let selected = select_estimators(&run.estimators, &args.estimators)?;
             let methods: Vec<String> = selected.iter().map(|s| s.name.clone()).collect();
-            if args.calibration.is_some() {
-                anyhow::bail!("--calibration: a recording replays with its own run's calibration");
+            if args.calibration.is_some()
+                || args.range_calibration.is_some()
+                || args.fit_range_calibration.is_some()
+            {
+                anyhow::bail!(
+                    "--calibration, --range-calibration, --fit-range-calibration: a recording replays with its own run's calibrations"
+                );
             }
             let mut recorder = open_recorder(
                 args.out.as_deref(),
@@ -166,7 +227,19 @@ pub(super) fn run(args: &ReplayArgs, out: &mut dyn Write) -> anyhow::Result<()> 
             print_written(out, written)?;
         }
         Input::Log(log) => {
-            let selected = select_estimators(&default_log_specs(), &args.estimators)?;
+            if let Some(path) = &args.fit_range_calibration {
+                if args.range_calibration.is_some() {
+                    anyhow::bail!(
+                        "--fit-range-calibration with --range-calibration: fit on one log, apply it to another (a calibration judged on its own log says nothing)"
+                    );
+                }
+                fit_and_save(&log, path, out)?;
+            }
+            let range_calibration = load_range_calibration(args.range_calibration.as_deref())?;
+            let selected = select_estimators(
+                &default_log_specs(range_calibration.is_some()),
+                &args.estimators,
+            )?;
             let methods: Vec<String> = selected.iter().map(|s| s.name.clone()).collect();
             let calibration = load_calibration(args.calibration.as_deref())?;
             let calibrated = !calibration.points.is_empty();
@@ -177,7 +250,14 @@ pub(super) fn run(args: &ReplayArgs, out: &mut dyn Write) -> anyhow::Result<()> 
                 &log.anchors,
                 log.tag_height_m,
             )?;
-            let report = replay_log(&log, &selected, calibration, recorder.as_mut())?;
+            let source = range_calibration.as_ref().map(|c| c.source.clone());
+            let report = replay_log(
+                &log,
+                &selected,
+                calibration,
+                range_calibration,
+                recorder.as_mut(),
+            )?;
             let written = recorder.map(ReplayRecorder::finish).transpose()?;
             writeln!(
                 out,
@@ -187,6 +267,13 @@ pub(super) fn run(args: &ReplayArgs, out: &mut dyn Write) -> anyhow::Result<()> 
                 log.anchor_names.join(" "),
                 log.tag_height_m
             )?;
+            match &source {
+                Some(s) => writeln!(out, "range calibration: {s}")?,
+                None => writeln!(
+                    out,
+                    "no --range-calibration given: every estimator uses the raw ranges"
+                )?,
+            }
             if methods.iter().any(|m| m == "proposed") && !calibrated {
                 writeln!(
                     out,

@@ -177,6 +177,12 @@ impl Recorder {
                 ("anchors_json", serde_json::json!(layout_json).to_string()),
                 ("tag_height_m", sim.assumed_tag_height().to_string()),
                 ("calibration_json", calibration),
+                (
+                    "range_calibration_json",
+                    sim.range_calibration()
+                        .and_then(|c| serde_json::to_string(c).ok())
+                        .unwrap_or_default(),
+                ),
                 ("estimators", methods.join(",")),
                 (
                     "estimators_json",

@@ -12,8 +12,11 @@ pub mod output;
 pub mod recorded;
 
 use nalgebra::Point3;
+use uwb_localize::range_calibration::FitOptions;
 use uwb_localize::registry::{self, Built, EstimatorSpec, Setup};
-use uwb_localize::{AnchorLayout, Calibration, LocalizeError, Odometry, RangeFrame};
+use uwb_localize::{
+    AnchorLayout, Calibration, LocalizeError, Odometry, RangeCalibration, RangeFrame, RangeSample,
+};
 
 pub use log_report::LogReport;
 pub use output::ReplayRecorder;
@@ -37,12 +40,68 @@ pub enum ReplayError {
     Record(#[from] RecordError),
 }
 
-/// The estimators a log replays through by default: every built-in, the offline smoother included.
-pub fn default_log_specs() -> Vec<EstimatorSpec> {
-    registry::KINDS
-        .iter()
-        .map(|k| EstimatorSpec::named(k.name))
-        .collect()
+/// The estimators a log replays through by default: every built-in, the offline smoother included,
+/// and with a range calibration the extra row [`registry::PROPOSED_RANGE_CALIBRATED`].
+pub fn default_log_specs(range_calibrated: bool) -> Vec<EstimatorSpec> {
+    let mut specs = Vec::new();
+    for k in registry::KINDS {
+        specs.push(EstimatorSpec::named(k.name));
+        if range_calibrated && k.name == "proposed" {
+            specs.push(registry::proposed_range_calibrated());
+        }
+    }
+    specs
+}
+
+/// A tag moving faster than this between frames is a gap in the track, not motion, m/s.
+const MAX_TRACK_SPEED_M_S: f64 = 10.0;
+
+/// Fits a per-anchor range calibration from a log's ranges against its truth. Each range is paired
+/// with the tag where it was at the range's own time: the frame's truth moved on by the track's
+/// velocity from the neighbouring frames.
+pub fn fit_range_calibration(log: &RangeLog) -> Result<RangeCalibration, ReplayError> {
+    let fail = |e: LocalizeError| ReplayError::Localize(e, log.source.clone());
+    let layout = AnchorLayout::new(log.anchors.clone()).map_err(fail)?;
+    let frames = &log.frames;
+    let mut samples = Vec::new();
+    for (k, f) in frames.iter().enumerate() {
+        let Some(p) = f.truth_in_robot else { continue };
+        let neighbour = |j: Option<usize>| {
+            j.and_then(|j| frames.get(j))
+                .and_then(|g| g.truth_in_robot.map(|q| (g.t_s, q)))
+        };
+        let velocity = match (neighbour(k.checked_sub(1)), neighbour(Some(k + 1))) {
+            (Some((t0, p0)), Some((t1, p1))) if t1 > t0 && t1 - t0 < 1.0 => {
+                let v = (p1 - p0) / (t1 - t0);
+                (v.norm() <= MAX_TRACK_SPEED_M_S).then_some(v)
+            }
+            _ => None,
+        };
+        let Some(v) = velocity else { continue };
+        for (anchor, r) in f.ranges.iter().enumerate() {
+            if let Some(range) = *r {
+                let t = f.times.get(anchor).copied().unwrap_or(f.t_s);
+                samples.push(RangeSample {
+                    anchor,
+                    tag: p + v * (t - f.t_s),
+                    range,
+                });
+            }
+        }
+    }
+    if samples.is_empty() {
+        return Err(fail(LocalizeError::InvalidParameter {
+            name: "range calibration",
+            reason: "the log has no ranges with a truth position to fit against".into(),
+        }));
+    }
+    RangeCalibration::fit(
+        &layout,
+        &samples,
+        &FitOptions::default(),
+        log.source.clone(),
+    )
+    .map_err(fail)
 }
 
 /// The specs called `names` among `available` (all of them when `names` is empty), else built-ins.
@@ -111,6 +170,7 @@ pub fn replay_recorded(
             layout: &run.layout,
             tag_height: run.tag_height_m,
             calibration: &run.calibration,
+            range_calibration: run.range_calibration.as_ref(),
         },
         &frames,
         &odometry,
@@ -146,6 +206,7 @@ pub fn replay_log(
     log: &RangeLog,
     specs: &[EstimatorSpec],
     calibration: Calibration,
+    range_calibration: Option<RangeCalibration>,
     mut out: Option<&mut ReplayRecorder>,
 ) -> Result<LogReport, ReplayError> {
     let layout = AnchorLayout::new(log.anchors.clone())
@@ -157,6 +218,7 @@ pub fn replay_log(
             layout: &layout,
             tag_height: log.tag_height_m,
             calibration: &calibration,
+            range_calibration: range_calibration.as_ref(),
         },
         &frames,
         &[],

@@ -5,7 +5,7 @@ use std::path::Path;
 
 use nalgebra::Point3;
 use uwb_localize::registry::EstimatorSpec;
-use uwb_localize::{AnchorLayout, Calibration, Odometry};
+use uwb_localize::{AnchorLayout, Calibration, Odometry, RangeCalibration};
 
 use crate::channel::{ErrorComponents, LinkClass, LinkOutcome};
 use crate::record::read::{ReadError, Recording};
@@ -51,6 +51,8 @@ pub struct RecordedRun {
     pub tag_height_m: f64,
     /// The component-wise method's calibration.
     pub calibration: Calibration,
+    /// The run's per-anchor range calibration, if it had one.
+    pub range_calibration: Option<RangeCalibration>,
     /// The run's estimators (those a replay reproduces by default).
     pub estimators: Vec<EstimatorSpec>,
     /// Updates in time order.
@@ -94,6 +96,15 @@ pub fn read_recorded(path: &Path) -> Result<RecordedRun, RecordedError> {
         .map_err(|e| content("metadata tag_height_m", format!("{e}")))?;
     let calibration: Calibration = serde_json::from_str(meta("calibration_json")?)
         .map_err(|e| content("metadata calibration_json", e.to_string()))?;
+
+    let range_calibration: Option<RangeCalibration> =
+        match recording.meta(topics::metadata::LOCALIZER, "range_calibration_json") {
+            Some(json) if !json.is_empty() => Some(
+                serde_json::from_str(json)
+                    .map_err(|e| content("metadata range_calibration_json", e.to_string()))?,
+            ),
+            _ => None,
+        };
 
     // Recordings that list their estimators' specs replay them with their parameters; else by name.
     let estimators: Vec<EstimatorSpec> =
@@ -196,6 +207,7 @@ pub fn read_recorded(path: &Path) -> Result<RecordedRun, RecordedError> {
         layout,
         tag_height_m,
         calibration,
+        range_calibration,
         estimators,
         updates,
         truncated: recording.truncated.clone(),

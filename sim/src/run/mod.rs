@@ -10,9 +10,11 @@ use std::f64::consts::PI;
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector2, Vector3};
 use rand::Rng;
 use rand_distr::{Distribution, StandardNormal};
+use uwb_localize::range_calibration::FitOptions;
 use uwb_localize::registry::{EstimatorSpec, Setup};
 use uwb_localize::{
-    AnchorLayout, Calibration, CalibrationPoint, LeastSquares, LocalizeError, Odometry, RangeFrame,
+    AnchorLayout, Calibration, CalibrationPoint, LeastSquares, LocalizeError, Odometry,
+    RangeCalibration, RangeFrame, RangeSample,
 };
 
 pub use csv::MeasurementCsv;
@@ -22,6 +24,7 @@ pub use report::{ErrorSummary, FrameGroup, LinkSummary, RunReport};
 use crate::channel::{Channel, Devices, LinkClass, LinkOutcome, LinkPoses};
 use crate::rng::{SimRng, stream_rng};
 use crate::scenario::Scenario;
+use crate::world::trajectory::PathConfig;
 use crate::world::{Contents, World, WorldError};
 
 /// Random streams of a run, by purpose (DESIGN §3.5: every draw from (seed, run, stream)).
@@ -31,6 +34,7 @@ mod streams {
     pub const CALIBRATION: u64 = 2;
     pub const DROPOUTS: u64 = 3;
     pub const ODOMETRY: u64 = 4;
+    pub const RANGE_CALIBRATION: u64 = 5;
 }
 
 /// Odometry noise of the simulated robot: wheel encoders that misjudge distance by 2 % (wheel radius
@@ -136,6 +140,112 @@ impl Mounts {
     }
 }
 
+/// The setting of a calibration: the robot alone in an empty room, with a copy of the run's devices
+/// and a random stream of its own, so calibrating changes nothing the run draws.
+struct CalibrationBench {
+    room: World,
+    devices: Devices,
+    rng: SimRng,
+    t: f64,
+}
+
+impl CalibrationBench {
+    fn new(sim: &Simulation, seed: u64, stream: u64) -> Result<Self, RunError> {
+        Ok(Self {
+            room: World::build_with(&sim.scenario, Contents::RobotOnly)?,
+            devices: sim.devices.clone(),
+            rng: stream_rng(seed, 0, stream),
+            t: 0.0,
+        })
+    }
+
+    /// `samples` frames with the person standing at `in_robot` (robot frame), facing away from the
+    /// robot's centre and wearing the tag as in the run, in a room of their own (robot and person
+    /// only); and the tag's position in the robot frame.
+    fn stand(
+        &mut self,
+        sim: &mut Simulation,
+        in_robot: Vector2<f64>,
+        samples: usize,
+    ) -> Result<(Vec<RangeFrame>, Point3<f64>), RunError> {
+        let world_from_robot = self.room.world_from_robot();
+        let bearing = in_robot.y.atan2(in_robot.x);
+        let at = world_from_robot * Point3::new(in_robot.x, in_robot.y, 0.0);
+        let heading = bearing + world_from_robot.rotation.euler_angles().2;
+        let mut scenario = sim.scenario.clone();
+        scenario.config.person.path = PathConfig::Static {
+            position: [at.x, at.y],
+            heading_deg: heading.to_degrees(),
+        };
+        let room = World::build_with(&scenario, Contents::RobotAndPerson)?;
+        let tag = room.world_from_person() * sim.mounts.tag;
+        let anchors = sim.mounts.anchors.len();
+        let slot = sim.scenario.config.ranging.slot_s(anchors);
+        let frames = (0..samples)
+            .map(|_| {
+                let ranges = (0..anchors)
+                    .map(|i| {
+                        self.t += slot;
+                        let poses = LinkPoses {
+                            anchor: world_from_robot * sim.mounts.anchors[i],
+                            tag,
+                        };
+                        sim.channel
+                            .exchange(&room, i, &poses, self.t, &mut self.devices, &mut self.rng)
+                            .range_m
+                    })
+                    .collect();
+                RangeFrame::new(self.t, ranges)
+            })
+            .collect();
+        let in_robot_tag = world_from_robot.inverse() * Point3::from(tag.translation.vector);
+        Ok((frames, in_robot_tag))
+    }
+
+    /// `samples` frames with the tag held still at `in_robot` (robot frame, its own height), its
+    /// antenna facing the robot's centre.
+    fn hold(
+        &mut self,
+        sim: &mut Simulation,
+        in_robot: Vector2<f64>,
+        samples: usize,
+    ) -> Vec<RangeFrame> {
+        let world_from_robot = self.room.world_from_robot();
+        let anchors = sim.mounts.anchors.len();
+        let slot = sim.scenario.config.ranging.slot_s(anchors);
+        let bearing = in_robot.y.atan2(in_robot.x);
+        let tag = world_from_robot
+            * Isometry3::from_parts(
+                Translation3::new(in_robot.x, in_robot.y, sim.mounts.tag.translation.z),
+                UnitQuaternion::from_axis_angle(&Vector3::z_axis(), bearing + PI),
+            );
+        (0..samples)
+            .map(|_| {
+                let ranges = (0..anchors)
+                    .map(|i| {
+                        self.t += slot;
+                        let poses = LinkPoses {
+                            anchor: world_from_robot * sim.mounts.anchors[i],
+                            tag,
+                        };
+                        sim.channel
+                            .exchange(
+                                &self.room,
+                                i,
+                                &poses,
+                                self.t,
+                                &mut self.devices,
+                                &mut self.rng,
+                            )
+                            .range_m
+                    })
+                    .collect();
+                RangeFrame::new(self.t, ranges)
+            })
+            .collect()
+    }
+}
+
 /// A scenario ready to run: world, channel, devices and estimators.
 pub struct Simulation {
     scenario: Scenario,
@@ -153,6 +263,8 @@ pub struct Simulation {
     layout: AnchorLayout,
     calibration: Calibration,
     calibration_failure: Option<String>,
+    range_calibration: Option<RangeCalibration>,
+    range_calibration_failure: Option<String>,
 }
 
 impl std::fmt::Debug for Simulation {
@@ -215,6 +327,8 @@ impl Simulation {
             layout: layout.clone(),
             calibration: Calibration::none(),
             calibration_failure: None,
+            range_calibration: None,
+            range_calibration_failure: None,
         };
 
         // A channel too poor to range at the calibration points (SS-TWR with loose crystals gives
@@ -228,12 +342,20 @@ impl Simulation {
             }
             Err(e) => return Err(e),
         };
+        if sim.scenario.config.calibration.ranges.enabled {
+            match sim.calibrate_ranges(&layout, seed) {
+                Ok(c) => sim.range_calibration = Some(c),
+                Err(RunError::Localize(e)) => sim.range_calibration_failure = Some(e.to_string()),
+                Err(e) => return Err(e),
+            }
+        }
         sim.estimators = build_causal(
             specs,
             &Setup {
                 layout: &layout,
                 tag_height,
                 calibration: &calibration,
+                range_calibration: sim.range_calibration.as_ref(),
             },
         )?;
         sim.calibration = calibration;
@@ -245,44 +367,48 @@ impl Simulation {
     /// held still at each calibration point at its own height, facing the robot.
     fn calibrate(&mut self, layout: &AnchorLayout, seed: u64) -> Result<Calibration, RunError> {
         let cal = self.scenario.config.calibration.clone();
-        let room = World::build_with(&self.scenario, Contents::RobotOnly)?;
-        let mut devices = self.devices.clone();
-        let mut rng = stream_rng(seed, 0, streams::CALIBRATION);
+        let mut bench = CalibrationBench::new(self, seed, streams::CALIBRATION)?;
         let mut ls = LeastSquares::planar(layout.clone(), self.tag_height)?;
-        let world_from_robot = room.world_from_robot();
-        let slot = self.scenario.config.ranging.slot_s(layout.len());
-        let tag_z = self.mounts.tag.translation.z;
         let mut points = Vec::new();
-        let mut t = 0.0;
         for deg in &cal.directions_deg {
             let bearing = deg.to_radians();
             let in_robot = Vector2::new(bearing.cos(), bearing.sin()) * cal.distance_m;
-            // Tag antenna facing the robot (boresight back towards the centre).
-            let tag = world_from_robot
-                * Isometry3::from_parts(
-                    Translation3::new(in_robot.x, in_robot.y, tag_z),
-                    UnitQuaternion::from_axis_angle(&Vector3::z_axis(), bearing + PI),
-                );
-            let frames: Vec<RangeFrame> = (0..cal.samples)
-                .map(|_| {
-                    let ranges = (0..layout.len())
-                        .map(|i| {
-                            t += slot;
-                            let poses = LinkPoses {
-                                anchor: world_from_robot * self.mounts.anchors[i],
-                                tag,
-                            };
-                            self.channel
-                                .exchange(&room, i, &poses, t, &mut devices, &mut rng)
-                                .range_m
-                        })
-                        .collect();
-                    RangeFrame::new(t, ranges)
-                })
-                .collect();
+            let frames = bench.hold(self, in_robot, cal.samples);
             points.push(CalibrationPoint::collect(&mut ls, in_robot, &frames)?);
         }
         Ok(Calibration::from_points(points)?)
+    }
+
+    /// The range calibration walk (`[calibration.ranges]`) with this run's devices, fitted per anchor.
+    fn calibrate_ranges(
+        &mut self,
+        layout: &AnchorLayout,
+        seed: u64,
+    ) -> Result<RangeCalibration, RunError> {
+        let walk = self.scenario.config.calibration.ranges.clone();
+        let mut bench = CalibrationBench::new(self, seed, streams::RANGE_CALIBRATION)?;
+        let mut samples = Vec::new();
+        for [x, y] in walk.points() {
+            let (frames, tag) = bench.stand(self, Vector2::new(x, y), walk.samples)?;
+            for frame in frames {
+                for (anchor, r) in frame.ranges.iter().enumerate() {
+                    if let Some(range) = *r {
+                        samples.push(RangeSample { anchor, tag, range });
+                    }
+                }
+            }
+        }
+        Ok(RangeCalibration::fit(
+            layout,
+            &samples,
+            &FitOptions::default(),
+            format!(
+                "calibration walk: {} bearings × {} distances × {} cycles",
+                walk.bearings,
+                walk.distances_m.len(),
+                walk.samples
+            ),
+        )?)
     }
 
     /// Runs `duration_s` of simulated time, telling `observer` of every exchange and every update.
@@ -470,6 +596,16 @@ impl Simulation {
     /// The component-wise method's initial calibration for this run's devices.
     pub fn calibration(&self) -> &Calibration {
         &self.calibration
+    }
+
+    /// The per-anchor range calibration of this run's devices (`None` when disabled or failed).
+    pub fn range_calibration(&self) -> Option<&RangeCalibration> {
+        self.range_calibration.as_ref()
+    }
+
+    /// Why the range calibration failed, if it did (the estimators then use raw ranges).
+    pub fn range_calibration_failure(&self) -> Option<&str> {
+        self.range_calibration_failure.as_deref()
     }
 
     /// The scenario.

@@ -1,4 +1,5 @@
-//! `[calibration]`: the initial calibration of the component-wise method (paper Sec. 2.3.1, Fig. 3).
+//! `[calibration]`: the initial calibration of the component-wise method (paper Sec. 2.3.1, Fig. 3),
+//! and `[calibration.ranges]`, the per-anchor range calibration walk the estimators beyond the paper use.
 
 use serde::Deserialize;
 
@@ -13,6 +14,88 @@ pub struct CalibrationConfig {
     pub directions_deg: Vec<f64>,
     /// Samples per point (default 600: a minute at 10 Hz).
     pub samples: usize,
+    /// The range calibration walk.
+    pub ranges: RangeWalkConfig,
+}
+
+/// `[calibration.ranges]`: before the run, in an empty room, the person stands at every bearing ×
+/// distance around the robot's centre for `samples` cycles, wearing the tag as in the run and facing
+/// away from the robot as a followed person does, and each anchor's range bias is fitted as a function
+/// of bearing and distance (`uwb_localize::range_calibration`). The body's shadow on the links is then
+/// part of what is calibrated, as it is when a real robot is calibrated by its user walking around it.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RangeWalkConfig {
+    /// Whether to calibrate (default true).
+    pub enabled: bool,
+    /// Distances from the robot centre, m (default 1, 2, 3, 4, 5: the working range of a follower).
+    pub distances_m: Vec<f64>,
+    /// Bearings, equally spaced from 0° (default 16).
+    pub bearings: usize,
+    /// Cycles at each point (default 10: a second at 10 Hz).
+    pub samples: usize,
+}
+
+impl Default for RangeWalkConfig {
+    fn default() -> Self {
+        Self {
+            enabled: true,
+            distances_m: vec![1.0, 2.0, 3.0, 4.0, 5.0],
+            bearings: 16,
+            samples: 10,
+        }
+    }
+}
+
+/// Bounds of the walk: enough points for the fit, and few enough that calibrating never dominates.
+const MAX_WALK_POINTS: usize = 100_000;
+
+impl RangeWalkConfig {
+    /// The tag positions of the walk in the robot frame (x, y), bearing-major.
+    pub fn points(&self) -> Vec<[f64; 2]> {
+        let mut out = Vec::with_capacity(self.bearings * self.distances_m.len());
+        for k in 0..self.bearings {
+            let a = std::f64::consts::TAU * k as f64 / self.bearings as f64;
+            for d in &self.distances_m {
+                out.push([d * a.cos(), d * a.sin()]);
+            }
+        }
+        out
+    }
+
+    fn validate(&self) -> Result<(), (String, String)> {
+        if !self.enabled {
+            return Ok(());
+        }
+        if self.distances_m.is_empty()
+            || !self
+                .distances_m
+                .iter()
+                .all(|d| d.is_finite() && *d > 0.0 && *d <= 100.0)
+        {
+            return Err((
+                "ranges.distances_m".into(),
+                "needs at least one distance in (0, 100] m".into(),
+            ));
+        }
+        if !(4..=360).contains(&self.bearings) {
+            return Err(("ranges.bearings".into(), "must be 4 to 360".into()));
+        }
+        if self.samples == 0 {
+            return Err(("ranges.samples".into(), "must be ≥ 1".into()));
+        }
+        let points = self
+            .bearings
+            .checked_mul(self.distances_m.len())
+            .and_then(|n| n.checked_mul(self.samples));
+        if points.is_none_or(|n| n > MAX_WALK_POINTS) {
+            return Err((
+                "ranges".into(),
+                format!("bearings × distances × samples must be at most {MAX_WALK_POINTS}"),
+            ));
+        }
+        Ok(())
+    }
 }
 
 impl Default for CalibrationConfig {
@@ -21,6 +104,7 @@ impl Default for CalibrationConfig {
             distance_m: 1.0,
             directions_deg: vec![0.0, 90.0, 180.0, 270.0],
             samples: 600,
+            ranges: RangeWalkConfig::default(),
         }
     }
 }
@@ -40,6 +124,6 @@ impl CalibrationConfig {
         if self.samples == 0 {
             return Err(("samples".into(), "must be ≥ 1".into()));
         }
-        Ok(())
+        self.ranges.validate()
     }
 }

@@ -352,7 +352,7 @@ fn plan(
         .and_then(|t| t.get("estimators").cloned())
         .and_then(|v| v.try_into::<Vec<EstimatorEntry>>().ok())
         .and_then(|entries| specs_of(&entries).ok())
-        .unwrap_or_else(default_specs);
+        .unwrap_or_else(|| default_specs(true));
     let estimator_specs = match &config.estimators {
         None => world_specs,
         Some(list) => {

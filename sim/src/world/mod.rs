@@ -42,6 +42,9 @@ pub enum Contents {
     /// The robot alone, in an empty room: the setting of the initial calibration (the person holds the
     /// tag at arm's length, so their body is left out too).
     RobotOnly,
+    /// The robot and the followed person's body, in an empty room: the setting of the range
+    /// calibration walk, where the tag is worn as it is when followed.
+    RobotAndPerson,
 }
 
 /// What a collider belongs to.
@@ -280,7 +283,7 @@ impl World {
         // The followed person and the pedestrians.
         let person = world.add_mover(person_path);
         debug_assert_eq!(person, PERSON);
-        if everything && config.person.has_body {
+        if contents != Contents::RobotOnly && config.person.has_body {
             world.attach_human(
                 PERSON,
                 &config.person.body,

@@ -1,5 +1,11 @@
 //! Where a moving thing is at a given time: static poses, waypoint paths, and the paper's square and
 //! circle (Sec. 3.1.1).
+//!
+//! Waypoint paths (and the square) turn as bodies do, at a bounded yaw rate ω: each corner is cut by
+//! a circular arc of radius R = v/ω tangent to both legs, walked at the path's speed (a person walking
+//! at 1 m/s turns with a radius of about 0.6 m at 90°/s). Where the arc would need more than half of
+//! either leg (a sharp turn, a short leg), the walker instead stops at the waypoint and turns on the
+//! spot at ω, as people and differential-drive robots do; either way the yaw rate never exceeds ω.
 
 use nalgebra::{Point2, Vector2};
 use serde::Deserialize;
@@ -30,6 +36,9 @@ pub enum PathConfig {
         /// Time the walk starts, seconds (default 0): before it the walker stands at the first point.
         #[serde(default)]
         start_s: f64,
+        /// Fastest turn at a waypoint, degrees per second (default 90).
+        #[serde(default = "default_yaw_rate")]
+        max_yaw_rate_deg_s: f64,
     },
     /// The paper's square (Fig. 7a): side `side_m`, centred on `center` (default origin), starting at
     /// the middle of the +x side and walking counter-clockwise, looping.
@@ -41,6 +50,9 @@ pub enum PathConfig {
         side_m: f64,
         /// Speed, m/s (> 0).
         speed_mps: f64,
+        /// Fastest turn at a corner, degrees per second (default 90).
+        #[serde(default = "default_yaw_rate")]
+        max_yaw_rate_deg_s: f64,
     },
     /// The paper's circle (Fig. 7b): radius `radius_m` around `center`, starting at +x,
     /// counter-clockwise, looping.
@@ -53,6 +65,14 @@ pub enum PathConfig {
         /// Speed, m/s (> 0).
         speed_mps: f64,
     },
+}
+
+/// Default [`PathConfig::Waypoints::max_yaw_rate_deg_s`]: 90°/s, a brisk walker's or a person-following
+/// robot's turn.
+pub const DEFAULT_MAX_YAW_RATE_DEG_S: f64 = 90.0;
+
+fn default_yaw_rate() -> f64 {
+    DEFAULT_MAX_YAW_RATE_DEG_S
 }
 
 /// Why a path was refused; the caller adds the file and field.
@@ -89,14 +109,231 @@ enum Kind {
     },
 }
 
+/// A waypoint path as timed pieces: straight legs and the arcs that round its corners.
 #[derive(Debug, Clone, PartialEq)]
 struct Polyline {
-    points: Vec<Point2<f64>>,
-    /// Arc length at each point.
-    cumulative: Vec<f64>,
-    speed: f64,
+    pieces: Vec<Piece>,
+    /// Start time of each piece from the start of the walk, s.
+    starts: Vec<f64>,
+    /// Time of one pass, s.
+    duration: f64,
     looped: bool,
     start: f64,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Piece {
+    /// From `from` along the unit vector `dir` at `speed` for `duration`.
+    Line {
+        from: Point2<f64>,
+        dir: Vector2<f64>,
+        speed: f64,
+        duration: f64,
+    },
+    /// Around `center` at `radius`, from angle `angle0` turning by `sweep` (signed: + is
+    /// counter-clockwise) at `speed`.
+    Arc {
+        center: Point2<f64>,
+        radius: f64,
+        angle0: f64,
+        sweep: f64,
+        speed: f64,
+        duration: f64,
+    },
+    /// Standing at `at`, turning from `heading0` by `sweep` (signed) at `rate` rad/s.
+    Spin {
+        at: Point2<f64>,
+        heading0: f64,
+        sweep: f64,
+        duration: f64,
+    },
+}
+
+impl Piece {
+    fn duration(&self) -> f64 {
+        match self {
+            Self::Line { duration, .. }
+            | Self::Arc { duration, .. }
+            | Self::Spin { duration, .. } => *duration,
+        }
+    }
+
+    fn speed(&self) -> f64 {
+        match self {
+            Self::Line { speed, .. } | Self::Arc { speed, .. } => *speed,
+            Self::Spin { .. } => 0.0,
+        }
+    }
+
+    /// The pose `tau` seconds into the piece (clamped to it).
+    fn pose_at(&self, tau: f64) -> PlanarPose {
+        let tau = tau.clamp(0.0, self.duration());
+        match *self {
+            Self::Line {
+                from, dir, speed, ..
+            } => PlanarPose {
+                position: from + dir * (speed * tau),
+                heading: dir.y.atan2(dir.x),
+            },
+            Self::Arc {
+                center,
+                radius,
+                angle0,
+                sweep,
+                duration,
+                ..
+            } => {
+                let f = if duration > 0.0 { tau / duration } else { 1.0 };
+                let a = angle0 + sweep * f;
+                let side = sweep.signum() * std::f64::consts::FRAC_PI_2;
+                PlanarPose {
+                    position: center + Vector2::new(a.cos(), a.sin()) * radius,
+                    heading: a + side,
+                }
+            }
+            Self::Spin {
+                at,
+                heading0,
+                sweep,
+                duration,
+            } => {
+                let f = if duration > 0.0 { tau / duration } else { 1.0 };
+                PlanarPose {
+                    position: at,
+                    heading: heading0 + sweep * f,
+                }
+            }
+        }
+    }
+}
+
+/// Turn angles below this are straight on, rad.
+const STRAIGHT_RAD: f64 = 1e-9;
+
+impl Polyline {
+    /// `points` (consecutive ones distinct; a looped path's last point is its first) walked at `speed`,
+    /// turning at most at `yaw_rate` rad/s.
+    fn new(points: Vec<Point2<f64>>, speed: f64, yaw_rate: f64, looped: bool, start: f64) -> Self {
+        let legs: Vec<(Point2<f64>, Vector2<f64>, f64)> = points
+            .windows(2)
+            .map(|w| {
+                let v = w[1] - w[0];
+                (w[0], v / v.norm(), v.norm())
+            })
+            .collect();
+        let m = legs.len();
+        // Corner k joins leg k−1 to leg k: interior points, and a looped path's start.
+        let corner = |k: usize| -> Option<(f64, f64, f64)> {
+            let (before, after) = match (k, looped) {
+                (0, false) => return None,
+                (0, true) => (legs[m - 1], legs[0]),
+                (k, _) if k >= m => return None,
+                (k, _) => (legs[k - 1], legs[k]),
+            };
+            let (u, w) = (before.1, after.1);
+            let phi = (u.x * w.y - u.y * w.x).atan2(u.dot(&w));
+            if phi.abs() < STRAIGHT_RAD {
+                return None;
+            }
+            // Tangent distance of the arc of radius v/ω; 0 (a turn on the spot) when it does not fit.
+            let radius = speed / yaw_rate;
+            let d = radius * (phi.abs() / 2.0).tan();
+            Some(if d <= 0.5 * before.2.min(after.2) {
+                (phi, d, radius)
+            } else {
+                (phi, 0.0, 0.0)
+            })
+        };
+        let corners: Vec<Option<(f64, f64, f64)>> = (0..m).map(corner).collect();
+        let cut = |k: usize| corners.get(k).copied().flatten().map_or(0.0, |c| c.1);
+        let mut pieces = Vec::with_capacity(2 * m);
+        for (j, &(a, u, len)) in legs.iter().enumerate() {
+            let (d0, d1) = (
+                cut(j),
+                if j + 1 < m {
+                    cut(j + 1)
+                } else {
+                    if looped { cut(0) } else { 0.0 }
+                },
+            );
+            let from = a + u * d0;
+            pieces.push(Piece::Line {
+                from,
+                dir: u,
+                speed,
+                duration: (len - d0 - d1).max(0.0) / speed,
+            });
+            let next = if j + 1 < m {
+                Some(j + 1)
+            } else {
+                looped.then_some(0)
+            };
+            match next.and_then(|k| corners[k]) {
+                Some((phi, _, radius)) if radius <= 0.0 => pieces.push(Piece::Spin {
+                    at: a + u * len,
+                    heading0: u.y.atan2(u.x),
+                    sweep: phi,
+                    duration: phi.abs() / yaw_rate,
+                }),
+                Some((phi, d, radius)) => {
+                    let tangent = a + u * (len - d);
+                    let left = Vector2::new(-u.y, u.x) * phi.signum();
+                    let center = tangent + left * radius;
+                    let r0 = tangent - center;
+                    pieces.push(Piece::Arc {
+                        center,
+                        radius,
+                        angle0: r0.y.atan2(r0.x),
+                        sweep: phi,
+                        speed,
+                        duration: radius * phi.abs() / speed,
+                    });
+                }
+                None => {}
+            }
+        }
+        let mut starts = Vec::with_capacity(pieces.len());
+        let mut t = 0.0;
+        for p in &pieces {
+            starts.push(t);
+            t += p.duration();
+        }
+        Self {
+            pieces,
+            starts,
+            duration: t,
+            looped,
+            start,
+        }
+    }
+
+    /// The piece at walk time `tau` and the time into it.
+    fn piece_at(&self, tau: f64) -> (&Piece, f64) {
+        let tau = if self.looped && self.duration > 0.0 {
+            tau.rem_euclid(self.duration)
+        } else {
+            tau.clamp(0.0, self.duration)
+        };
+        let i = self
+            .starts
+            .partition_point(|s| *s <= tau)
+            .saturating_sub(1)
+            .min(self.pieces.len() - 1);
+        (&self.pieces[i], tau - self.starts[i])
+    }
+
+    fn pose_at(&self, t: f64) -> PlanarPose {
+        let (piece, tau) = self.piece_at((t - self.start).max(0.0));
+        piece.pose_at(tau)
+    }
+
+    fn speed_at(&self, t: f64) -> f64 {
+        let tau = t - self.start;
+        if tau < 0.0 || (!self.looped && tau >= self.duration) {
+            return 0.0;
+        }
+        self.piece_at(tau).0.speed()
+    }
 }
 
 /// A pose in the floor plane: position (metres) and heading (radians, counter-clockwise from +x).
@@ -144,6 +381,7 @@ impl Trajectory {
                 speed_mps,
                 looped,
                 start_s,
+                max_yaw_rate_deg_s,
             } => {
                 let mut pts: Vec<Point2<f64>> = Vec::with_capacity(points.len() + 1);
                 for p in points {
@@ -162,6 +400,7 @@ impl Trajectory {
                 Kind::Polyline(Polyline::new(
                     pts,
                     positive(*speed_mps, "speed_mps")?,
+                    positive(*max_yaw_rate_deg_s, "max_yaw_rate_deg_s")?.to_radians(),
                     *looped,
                     finite(*start_s, "start_s")?,
                 ))
@@ -170,6 +409,7 @@ impl Trajectory {
                 center,
                 side_m,
                 speed_mps,
+                max_yaw_rate_deg_s,
             } => {
                 let c = point(*center, "center")?;
                 let h = positive(*side_m, "side_m")? / 2.0;
@@ -180,6 +420,7 @@ impl Trajectory {
                 Kind::Polyline(Polyline::new(
                     pts,
                     positive(*speed_mps, "speed_mps")?,
+                    positive(*max_yaw_rate_deg_s, "max_yaw_rate_deg_s")?.to_radians(),
                     true,
                     0.0,
                 ))
@@ -224,66 +465,7 @@ impl Trajectory {
         match &self.kind {
             Kind::Static { .. } => 0.0,
             Kind::Circle { speed, .. } => *speed,
-            Kind::Polyline(p) => {
-                let total = p.length();
-                let s = (t - p.start) * p.speed;
-                if s < 0.0 || (!p.looped && s >= total) {
-                    0.0
-                } else {
-                    p.speed
-                }
-            }
-        }
-    }
-}
-
-impl Polyline {
-    fn new(points: Vec<Point2<f64>>, speed: f64, looped: bool, start: f64) -> Self {
-        let mut cumulative = Vec::with_capacity(points.len());
-        let mut s = 0.0;
-        for (i, p) in points.iter().enumerate() {
-            if i > 0 {
-                s += (p - points[i - 1]).norm();
-            }
-            cumulative.push(s);
-        }
-        Self {
-            points,
-            cumulative,
-            speed,
-            looped,
-            start,
-        }
-    }
-
-    fn length(&self) -> f64 {
-        self.cumulative.last().copied().unwrap_or(0.0)
-    }
-
-    fn pose_at(&self, t: f64) -> PlanarPose {
-        let total = self.length();
-        let mut s = ((t - self.start) * self.speed).max(0.0);
-        if self.looped {
-            s = s.rem_euclid(total);
-        } else {
-            s = s.min(total);
-        }
-        // Leg containing s (binary search over the cumulative lengths).
-        let leg = match self.cumulative.binary_search_by(|c| c.total_cmp(&s)) {
-            Ok(i) => i.min(self.points.len() - 2),
-            Err(i) => i.saturating_sub(1).min(self.points.len() - 2),
-        };
-        let (a, b) = (self.points[leg], self.points[leg + 1]);
-        let along = b - a;
-        let len = along.norm();
-        let f = if len > 0.0 {
-            (s - self.cumulative[leg]) / len
-        } else {
-            0.0
-        };
-        PlanarPose {
-            position: a + along * f.clamp(0.0, 1.0),
-            heading: along.y.atan2(along.x),
+            Kind::Polyline(p) => p.speed_at(t),
         }
     }
 }
@@ -302,14 +484,19 @@ mod tests {
             center: [0.0, 0.0],
             side_m: 5.0,
             speed_mps: 0.1,
+            max_yaw_rate_deg_s: 90.0,
         });
         let at = |s: f64| t.pose_at(s / 0.1);
         assert!((at(0.0).position - Point2::new(2.5, 0.0)).norm() < 1e-12);
-        assert!((at(2.5).position - Point2::new(2.5, 2.5)).norm() < 1e-12);
-        assert!((at(12.5).position - Point2::new(-2.5, -2.5)).norm() < 1e-12);
+        // Its corners are rounded with R = v/ω = 0.2/π m: every arc is R(2 − π/2) shorter than the
+        // corner it cuts, so the walker is that much further along than on the sharp square.
+        let r = 0.2 / std::f64::consts::PI;
+        let gain = r * (2.0 - std::f64::consts::FRAC_PI_2);
+        assert!((at(2.5 - r).position - Point2::new(2.5, 2.5 - r)).norm() < 1e-12);
+        assert!((at(12.5 - r - 2.0 * gain).position - Point2::new(-2.5, -2.5 + r)).norm() < 1e-9);
         assert!(
-            (at(20.0).position - Point2::new(2.5, 0.0)).norm() < 1e-9,
-            "loops after 20 m"
+            (at(20.0 - 4.0 * gain).position - Point2::new(2.5, 0.0)).norm() < 1e-9,
+            "loops after one lap"
         );
         // Facing follows the walking direction: +y on the first leg, −x on the top.
         assert!((at(1.0).heading - std::f64::consts::FRAC_PI_2).abs() < 1e-12);
@@ -323,10 +510,23 @@ mod tests {
             speed_mps: 1.0,
             looped: false,
             start_s: 1.0,
+            max_yaw_rate_deg_s: 90.0,
         });
         assert_eq!(t.pose_at(0.5).position, Point2::new(0.0, 0.0));
         assert!((t.pose_at(3.0).position - Point2::new(2.0, 0.0)).norm() < 1e-12);
-        assert!((t.pose_at(6.0).position - Point2::new(3.0, 2.0)).norm() < 1e-12);
+        // The 90° corner is a quarter circle of radius R = v/ω = 2/π m, tangent to both legs R from
+        // the corner: walked at 1 m/s it takes R π/2 = 1 s. At t = 6 s (5 m walked): 3 − R on the first
+        // leg, 1 m of arc, and the rest up the second leg from (3, R).
+        let r = 2.0 / std::f64::consts::PI;
+        let up = 5.0 - (3.0 - r) - 1.0;
+        assert!((t.pose_at(6.0).position - Point2::new(3.0, r + up)).norm() < 1e-12);
+        // Half-way round the arc: 45° from the centre (3 − R, R), heading 45°.
+        let mid = t.pose_at(1.0 + (3.0 - r) + 0.5);
+        assert!(
+            (mid.position - Point2::new(3.0 - r + r * 0.5f64.sqrt(), r - r * 0.5f64.sqrt())).norm()
+                < 1e-12
+        );
+        assert!((mid.heading - std::f64::consts::FRAC_PI_4).abs() < 1e-12);
         assert!((t.pose_at(100.0).position - Point2::new(3.0, 4.0)).norm() < 1e-12);
         assert_eq!(t.speed_at(100.0), 0.0);
         assert!((t.pose_at(100.0).heading - std::f64::consts::FRAC_PI_2).abs() < 1e-12);
@@ -348,6 +548,76 @@ mod tests {
         }
     }
 
+    /// Heading and position stepped finely along `t`: the largest yaw rate (rad/s) and speed (m/s).
+    fn fastest(t: &Trajectory, duration: f64) -> (f64, f64) {
+        let dt = 1e-3;
+        let (mut yaw, mut speed) = (0.0f64, 0.0f64);
+        let mut prev = t.pose_at(0.0);
+        for k in 1..(duration / dt) as usize {
+            let p = t.pose_at(k as f64 * dt);
+            let turn = (p.heading - prev.heading + std::f64::consts::PI)
+                .rem_euclid(std::f64::consts::TAU)
+                - std::f64::consts::PI;
+            yaw = yaw.max(turn.abs() / dt);
+            speed = speed.max((p.position - prev.position).norm() / dt);
+            prev = p;
+        }
+        (yaw, speed)
+    }
+
+    #[test]
+    fn turns_never_exceed_the_yaw_rate_nor_the_speed() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+        for case in 0..40 {
+            let n = rng.random_range(2..7);
+            let points: Vec<[f64; 2]> = (0..n)
+                .map(|_| [rng.random_range(-5.0..5.0), rng.random_range(-5.0..5.0)])
+                .collect();
+            let (speed, rate) = (rng.random_range(0.3..2.0), rng.random_range(30.0..180.0));
+            let looped = case % 2 == 0;
+            let t = traj(PathConfig::Waypoints {
+                points: points.clone(),
+                speed_mps: speed,
+                looped,
+                start_s: 0.0,
+                max_yaw_rate_deg_s: rate,
+            });
+            let (yaw, fastest_speed) = fastest(&t, 60.0);
+            assert!(
+                yaw <= rate.to_radians() * 1.001,
+                "case {case}: {yaw} rad/s > {rate}°/s"
+            );
+            assert!(
+                fastest_speed <= speed * 1.001,
+                "case {case}: {fastest_speed} m/s"
+            );
+            if !looped {
+                let end = t.pose_at(1e6).position;
+                let last = points[n - 1];
+                assert!((end - Point2::new(last[0], last[1])).norm() < 1e-9);
+            }
+        }
+    }
+
+    #[test]
+    fn a_u_turn_is_a_turn_on_the_spot_at_the_yaw_rate() {
+        let t = traj(PathConfig::Waypoints {
+            points: vec![[0.0, 0.0], [2.0, 0.0], [0.0, 0.0]],
+            speed_mps: 1.0,
+            looped: false,
+            start_s: 0.0,
+            max_yaw_rate_deg_s: 90.0,
+        });
+        // To the waypoint in 2 s, π on the spot at π/2 rad/s in 2 s, back in 2 s.
+        assert!((t.pose_at(2.0).position - Point2::new(2.0, 0.0)).norm() < 1e-12);
+        let half = t.pose_at(3.0);
+        assert!((half.position - Point2::new(2.0, 0.0)).norm() < 1e-12);
+        assert!((half.heading.abs() - std::f64::consts::FRAC_PI_2).abs() < 1e-12);
+        assert!((t.pose_at(5.0).position - Point2::new(1.0, 0.0)).norm() < 1e-12);
+        assert!((t.pose_at(5.0).heading.abs() - std::f64::consts::PI).abs() < 1e-12);
+    }
+
     #[test]
     fn bad_paths_are_refused() {
         let bad = |c| Trajectory::new(&c).unwrap_err();
@@ -364,7 +634,8 @@ mod tests {
                 points: vec![[0.0, 0.0], [0.0, 0.0]],
                 speed_mps: 1.0,
                 looped: false,
-                start_s: 0.0
+                start_s: 0.0,
+                max_yaw_rate_deg_s: 90.0,
             }),
             PathError::TooFewPoints
         );
@@ -373,7 +644,8 @@ mod tests {
                 points: vec![[0.0, 0.0], [1.0, 0.0]],
                 speed_mps: 0.0,
                 looped: false,
-                start_s: 0.0
+                start_s: 0.0,
+                max_yaw_rate_deg_s: 90.0,
             }),
             PathError::NotPositive("speed_mps")
         );

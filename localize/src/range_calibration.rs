@@ -1,0 +1,548 @@
+//! Per-anchor range calibration: each anchor's range bias as a function of the bearing at which it
+//! sees the tag and of the distance, fitted from ranges taken with the tag at known places (a
+//! calibration walk around the robot, or any log with a truth track), and removed from later ranges.
+//!
+//! The paper's calibration (Eq. 10) corrects the *fix* by one bias vector per metre, seen at four points
+//! 1 m away; it cannot see that anchors half a metre apart disagree by decimetres depending on where the
+//! tag is (mostly the antennas' group-delay pattern, which depends on the bearing), which a small array
+//! turns into bearing error. This model is per anchor i, with θ the bearing of the tag's horizontal
+//! position seen from the anchor (robot frame) and d the anchor–tag distance:
+//!
+//! ```text
+//! b_i(θ, d) = bilinear interpolation of a table over K bearings × D distances   corrected = r − b_i
+//! ```
+//!
+//! The bearings are K equally spaced nodes around the anchor (default 16, 22.5° apart; periodic); the
+//! distances are up to [`MAX_DISTANCE_NODES`] nodes at quantiles of the samples' distances, at least
+//! [`MIN_DISTANCE_SPACING_M`] apart, and the table is held constant beyond the first and last. Distance
+//! matters beside bearing: the received level (and with it the leading-edge bias), the body's shadow and
+//! the clock terms change with it, not in proportion. The fit is a penalised least-squares spline in
+//! two dimensions (Eilers & Marx, "Flexible smoothing with B-splines and penalties", Statistical
+//! Science 11(2), 1996): the data term plus second-difference roughness penalties around each ring and
+//! along each distance column, so table cells without samples are interpolated from their neighbours
+//! instead of left free. It is robust: samples further than `outlier_sigma` robust SDs (1.4826 × MAD) from the fit
+//! are dropped and the fit is repeated, so gross outliers (a blocked first path, a mis-detected leading
+//! edge) do not bend it.
+//!
+//! A calibration is keyed by anchor *position*, not by index: applied to a layout, each anchor takes the
+//! calibrated anchor at its position (within [`POSITION_TOLERANCE_M`]), so a log that numbers the same
+//! anchors differently is still corrected right, and a layout it was not fitted for is refused.
+
+use crate::math::{Point3, Real};
+use crate::{AnchorLayout, LocalizeError, RangeFrame};
+
+/// Most distance nodes of a table.
+pub const MAX_DISTANCE_NODES: usize = 6;
+/// Distance nodes closer than this (m) are merged.
+pub const MIN_DISTANCE_SPACING_M: Real = 0.5;
+/// A calibrated anchor matches a layout's anchor within this distance, m.
+pub const POSITION_TOLERANCE_M: Real = 0.02;
+/// Fewest inlier samples per anchor for a fit.
+pub const MIN_SAMPLES: usize = 20;
+/// Largest bias a calibration may hold, m: more is not a bias but a wrong layout or truth.
+pub const MAX_BIAS_M: Real = 5.0;
+/// Robust passes of the fit (fit, drop outliers, refit).
+const ROBUST_PASSES: usize = 3;
+/// Residuals under this are never outliers, m: a sample set with tiny scatter must not reject most of
+/// its own samples.
+const MIN_OUTLIER_THRESHOLD_M: Real = 0.05;
+
+/// One range taken with the tag at a known position.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RangeSample {
+    /// Index of the anchor in the layout.
+    pub anchor: usize,
+    /// True tag position, robot frame, m.
+    pub tag: Point3,
+    /// Measured range, m.
+    pub range: Real,
+}
+
+/// How a calibration is fitted; the defaults are documented per field.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FitOptions {
+    /// Bearing nodes around each anchor. Default 16 (22.5°): the antenna pattern varies over tens of
+    /// degrees, and a walk in 8–16 directions fills them.
+    pub nodes: usize,
+    /// Weight of the roughness penalty per node relative to a node's share of the data. Default 0.1:
+    /// it shrinks a second harmonic of the pattern by under 4 % and fills empty nodes smoothly.
+    pub smoothing: Real,
+    /// Samples further than this many robust SDs from the fit are outliers. Default 3.
+    pub outlier_sigma: Real,
+}
+
+impl Default for FitOptions {
+    fn default() -> Self {
+        Self {
+            nodes: 16,
+            smoothing: 0.1,
+            outlier_sigma: 3.0,
+        }
+    }
+}
+
+/// One anchor's fitted bias, with what it was fitted from.
+#[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields))]
+pub struct AnchorBias {
+    /// The anchor's position in the robot frame, m.
+    pub position: [Real; 3],
+    /// The distance nodes, ascending, m.
+    pub distances_m: Vec<Real>,
+    /// The bias at each distance node (outer) and bearing k · 360°/K, k = 0 … K−1 (inner; 0° = the
+    /// robot's +x), m.
+    pub nodes_m: Vec<Vec<Real>>,
+    /// Samples used.
+    pub samples: usize,
+    /// Samples dropped as outliers.
+    pub rejected: usize,
+    /// RMS of (range − true distance) over the samples used, before correction, m.
+    pub raw_rms_m: Real,
+    /// RMS residual after correction over the samples used, m.
+    pub residual_rms_m: Real,
+}
+
+impl AnchorBias {
+    fn anchor(&self) -> Point3 {
+        Point3::new(self.position[0], self.position[1], self.position[2])
+    }
+
+    /// The bias of a range to a tag at `tag` (robot frame), m.
+    pub fn bias_at(&self, tag: &Point3) -> Real {
+        let a = self.anchor();
+        let (dx, dy, dz) = (tag.x - a.x, tag.y - a.y, tag.z - a.z);
+        let d = (dx * dx + dy * dy + dz * dz).sqrt();
+        let k = self.nodes_m[0].len();
+        Cell::at(dy.atan2(dx), d, k, &self.distances_m)
+            .weights()
+            .iter()
+            .map(|&((j, b), w)| w * self.nodes_m[j][b])
+            .sum()
+    }
+
+    fn validate(&self, index: usize) -> Result<(), LocalizeError> {
+        let bad = |reason: String| {
+            LocalizeError::invalid("range calibration", format!("anchor {index}: {reason}"))
+        };
+        if !self.position.iter().all(|v| v.is_finite()) {
+            return Err(bad("position is not finite".into()));
+        }
+        let d = &self.distances_m;
+        if d.is_empty()
+            || d.len() > MAX_DISTANCE_NODES
+            || !d.iter().all(|v| v.is_finite() && *v >= 0.0)
+            || d.windows(2).any(|w| !(w[1] > w[0]))
+        {
+            return Err(bad(format!(
+                "distances_m must be 1 to {MAX_DISTANCE_NODES} finite, non-negative, increasing values"
+            )));
+        }
+        if self.nodes_m.len() != d.len() {
+            return Err(bad(format!(
+                "{} rows of nodes for {} distances",
+                self.nodes_m.len(),
+                d.len()
+            )));
+        }
+        let k = self.nodes_m[0].len();
+        if !(4..=360).contains(&k) || self.nodes_m.iter().any(|row| row.len() != k) {
+            return Err(bad(
+                "every row needs the same number of bearing nodes, 4 to 360".into(),
+            ));
+        }
+        if !self
+            .nodes_m
+            .iter()
+            .flatten()
+            .all(|v| v.is_finite() && v.abs() <= MAX_BIAS_M)
+        {
+            return Err(bad(format!(
+                "a node is not finite or beyond ±{MAX_BIAS_M} m"
+            )));
+        }
+        if !(self.raw_rms_m.is_finite() && self.residual_rms_m.is_finite()) {
+            return Err(bad("RMS values must be finite".into()));
+        }
+        Ok(())
+    }
+}
+
+/// Where a (bearing, distance) falls in a table: the two bearing nodes and two distance nodes around
+/// it, with their weights.
+#[derive(Debug, Clone, Copy)]
+struct Cell {
+    bearing: [(usize, Real); 2],
+    distance: [(usize, Real); 2],
+}
+
+impl Cell {
+    fn at(theta: Real, d: Real, bearings: usize, distances: &[Real]) -> Self {
+        let k = bearings as Real;
+        let u = (theta / std::f64::consts::TAU * k).rem_euclid(k);
+        // `rem_euclid` can return exactly k for a tiny negative input.
+        let b0 = (u.floor() as usize) % bearings;
+        let wb = (u - u.floor()).clamp(0.0, 1.0);
+        let last = distances.len() - 1;
+        let j = distances
+            .partition_point(|x| *x <= d)
+            .saturating_sub(1)
+            .min(last);
+        let distance = if j == last {
+            [(last, 1.0), (last, 0.0)]
+        } else {
+            let w = ((d - distances[j]) / (distances[j + 1] - distances[j])).clamp(0.0, 1.0);
+            [(j, 1.0 - w), (j + 1, w)]
+        };
+        Self {
+            bearing: [(b0, 1.0 - wb), ((b0 + 1) % bearings, wb)],
+            distance,
+        }
+    }
+
+    /// The four ((distance node, bearing node), weight) of the bilinear interpolation.
+    fn weights(&self) -> [((usize, usize), Real); 4] {
+        let [(j0, v0), (j1, v1)] = self.distance;
+        let [(b0, w0), (b1, w1)] = self.bearing;
+        [
+            ((j0, b0), v0 * w0),
+            ((j0, b1), v0 * w1),
+            ((j1, b0), v1 * w0),
+            ((j1, b1), v1 * w1),
+        ]
+    }
+}
+
+/// Per-anchor range biases (see the module documentation). Saved as JSON like [`crate::Calibration`];
+/// loading validates every value.
+#[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(
+    feature = "serde",
+    serde(deny_unknown_fields, try_from = "RangeCalibrationFile")
+)]
+pub struct RangeCalibration {
+    /// What it was fitted from (free text, for reports).
+    pub source: String,
+    /// One entry per calibrated anchor.
+    pub anchors: Vec<AnchorBias>,
+}
+
+/// The unvalidated shape of a range calibration file.
+#[cfg(feature = "serde")]
+#[derive(serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RangeCalibrationFile {
+    source: String,
+    anchors: Vec<AnchorBias>,
+}
+
+#[cfg(feature = "serde")]
+impl TryFrom<RangeCalibrationFile> for RangeCalibration {
+    type Error = LocalizeError;
+    fn try_from(file: RangeCalibrationFile) -> Result<Self, Self::Error> {
+        let c = Self {
+            source: file.source,
+            anchors: file.anchors,
+        };
+        c.validate()?;
+        Ok(c)
+    }
+}
+
+impl RangeCalibration {
+    /// Fits every anchor of `layout` from `samples`. Refused: a sample of an anchor the layout does
+    /// not have, a non-finite value, an anchor with fewer than [`MIN_SAMPLES`] usable samples.
+    pub fn fit(
+        layout: &AnchorLayout,
+        samples: &[RangeSample],
+        options: &FitOptions,
+        source: impl Into<String>,
+    ) -> Result<Self, LocalizeError> {
+        let usable = (4..=360).contains(&options.nodes)
+            && options.smoothing > 0.0
+            && options.smoothing.is_finite()
+            && options.outlier_sigma > 0.0;
+        if !usable {
+            return Err(LocalizeError::invalid(
+                "fit options",
+                "nodes 4 to 360, smoothing > 0 and outlier_sigma > 0 are needed",
+            ));
+        }
+        for (j, s) in samples.iter().enumerate() {
+            if s.anchor >= layout.len() {
+                return Err(LocalizeError::invalid(
+                    "range samples",
+                    format!(
+                        "sample {j} is of anchor {}, the layout has {}",
+                        s.anchor,
+                        layout.len()
+                    ),
+                ));
+            }
+            if !(s.range.is_finite() && s.tag.coords.iter().all(|v| v.is_finite())) {
+                return Err(LocalizeError::invalid(
+                    "range samples",
+                    format!("sample {j} has a non-finite range or position"),
+                ));
+            }
+        }
+        let anchors = layout
+            .anchors()
+            .iter()
+            .enumerate()
+            .map(|(i, a)| {
+                let own: Vec<(Point3, Real)> = samples
+                    .iter()
+                    .filter(|s| s.anchor == i)
+                    .map(|s| (s.tag, s.range))
+                    .collect();
+                fit_anchor(i, a, &own, options)
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        let c = Self {
+            source: source.into(),
+            anchors,
+        };
+        c.validate()?;
+        Ok(c)
+    }
+
+    fn validate(&self) -> Result<(), LocalizeError> {
+        if self.anchors.is_empty() {
+            return Err(LocalizeError::invalid("range calibration", "no anchors"));
+        }
+        for (i, a) in self.anchors.iter().enumerate() {
+            a.validate(i)?;
+            if self.anchors[..i]
+                .iter()
+                .any(|b| (b.anchor() - a.anchor()).norm() <= POSITION_TOLERANCE_M)
+            {
+                return Err(LocalizeError::invalid(
+                    "range calibration",
+                    format!("anchor {i} is at the position of an earlier one"),
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// The correction for `layout`'s anchors, in its order; refused when an anchor of the layout has no
+    /// calibrated anchor at its position.
+    pub fn for_layout(&self, layout: &AnchorLayout) -> Result<RangeCorrection, LocalizeError> {
+        let biases = layout
+            .anchors()
+            .iter()
+            .enumerate()
+            .map(|(i, a)| {
+                self.anchors
+                    .iter()
+                    .find(|b| (b.anchor() - a).norm() <= POSITION_TOLERANCE_M)
+                    .cloned()
+                    .ok_or_else(|| {
+                        LocalizeError::invalid(
+                            "range calibration",
+                            format!(
+                                "anchor {i} at ({:.3}, {:.3}, {:.3}) m is not in the calibration ({})",
+                                a.x, a.y, a.z, self.source
+                            ),
+                        )
+                    })
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        Ok(RangeCorrection { biases })
+    }
+}
+
+/// The distance nodes for samples at `distances` (sorted): quantiles, merged when too close.
+fn distance_nodes(distances: &[Real]) -> Vec<Real> {
+    let n = distances.len();
+    let mut nodes: Vec<Real> = Vec::with_capacity(MAX_DISTANCE_NODES);
+    for q in 0..MAX_DISTANCE_NODES {
+        let d = distances[(q * (n - 1)) / (MAX_DISTANCE_NODES - 1)];
+        let kept = nodes.len();
+        match nodes.last_mut() {
+            Some(last) if d - *last < MIN_DISTANCE_SPACING_M => {
+                // Keep the farthest distance as the last node, unless that leaves only one.
+                if q == MAX_DISTANCE_NODES - 1 && kept > 1 {
+                    *last = d;
+                }
+            }
+            _ => nodes.push(d),
+        }
+    }
+    nodes
+}
+
+/// Solves the penalised fit of one anchor over `samples` (true tag position, range).
+fn fit_anchor(
+    index: usize,
+    anchor: &Point3,
+    samples: &[(Point3, Real)],
+    options: &FitOptions,
+) -> Result<AnchorBias, LocalizeError> {
+    let too_few = |n: usize| {
+        LocalizeError::invalid(
+            "range samples",
+            format!("anchor {index} has {n} usable samples, at least {MIN_SAMPLES} are needed"),
+        )
+    };
+    if samples.len() < MIN_SAMPLES {
+        return Err(too_few(samples.len()));
+    }
+    let k = options.nodes;
+    let mut sorted: Vec<Real> = samples.iter().map(|(t, _)| (t - anchor).norm()).collect();
+    sorted.sort_by(Real::total_cmp);
+    let distances = distance_nodes(&sorted);
+    let rows_d = distances.len();
+    let unknowns = k * rows_d;
+    let index_of = |(j, b): (usize, usize)| j * k + b;
+    let rows: Vec<(Cell, Real)> = samples
+        .iter()
+        .map(|(tag, range)| {
+            let (dx, dy) = (tag.x - anchor.x, tag.y - anchor.y);
+            let d = (tag - anchor).norm();
+            (Cell::at(dy.atan2(dx), d, k, &distances), range - d)
+        })
+        .collect();
+    let predict = |c: &nalgebra::DVector<Real>, cell: &Cell| -> Real {
+        cell.weights()
+            .iter()
+            .map(|&(n, w)| w * c[index_of(n)])
+            .sum()
+    };
+    let mut used = vec![true; rows.len()];
+    let mut coefficients = nalgebra::DVector::<Real>::zeros(unknowns);
+    for pass in 0..ROBUST_PASSES {
+        let n_used = used.iter().filter(|u| **u).count();
+        if n_used < MIN_SAMPLES {
+            return Err(too_few(n_used));
+        }
+        let mut normal = nalgebra::DMatrix::<Real>::zeros(unknowns, unknowns);
+        let mut rhs = nalgebra::DVector::<Real>::zeros(unknowns);
+        for ((cell, y), _) in rows.iter().zip(&used).filter(|(_, u)| **u) {
+            let w = cell.weights();
+            for &(a, wa) in &w {
+                rhs[index_of(a)] += wa * y;
+                for &(b, wb) in &w {
+                    normal[(index_of(a), index_of(b))] += wa * wb;
+                }
+            }
+        }
+        // Roughness: λ Σ (second differences)², around each ring and along each distance column, λ
+        // scaled to a node's share of the data.
+        let lambda = options.smoothing * n_used as Real / unknowns as Real;
+        let mut penalise = |idx: [usize; 3]| {
+            let coef = [1.0, -2.0, 1.0];
+            for a in 0..3 {
+                for b in 0..3 {
+                    normal[(idx[a], idx[b])] += lambda * coef[a] * coef[b];
+                }
+            }
+        };
+        for j in 0..rows_d {
+            for b in 0..k {
+                penalise([
+                    index_of((j, (b + k - 1) % k)),
+                    index_of((j, b)),
+                    index_of((j, (b + 1) % k)),
+                ]);
+            }
+        }
+        for j in 1..rows_d.saturating_sub(1) {
+            for b in 0..k {
+                penalise([index_of((j - 1, b)), index_of((j, b)), index_of((j + 1, b))]);
+            }
+        }
+        // A faint pull towards zero keeps a column with neither samples nor neighbours determined.
+        for i in 0..unknowns {
+            normal[(i, i)] += 1e-9 * lambda.max(1.0);
+        }
+        coefficients = normal.cholesky().map(|c| c.solve(&rhs)).ok_or_else(|| {
+            LocalizeError::invalid(
+                "range samples",
+                format!("anchor {index}: the fit is singular"),
+            )
+        })?;
+        if pass + 1 == ROBUST_PASSES {
+            break;
+        }
+        // Outliers against the current fit, from the samples used so far.
+        let residuals: Vec<Real> = rows
+            .iter()
+            .map(|(cell, y)| y - predict(&coefficients, cell))
+            .collect();
+        let mut inliers: Vec<Real> = residuals
+            .iter()
+            .zip(&used)
+            .filter(|(_, u)| **u)
+            .map(|(r, _)| *r)
+            .collect();
+        let centre = median(&mut inliers);
+        let mut deviations: Vec<Real> = inliers.iter().map(|r| (r - centre).abs()).collect();
+        let sd = 1.4826 * median(&mut deviations);
+        let threshold = (options.outlier_sigma * sd).max(MIN_OUTLIER_THRESHOLD_M);
+        for (u, r) in used.iter_mut().zip(&residuals) {
+            *u = (r - centre).abs() <= threshold;
+        }
+    }
+    let (mut raw, mut residual, mut n) = (0.0, 0.0, 0usize);
+    for ((cell, y), u) in rows.iter().zip(&used) {
+        if *u {
+            let left = y - predict(&coefficients, cell);
+            raw += y * y;
+            residual += left * left;
+            n += 1;
+        }
+    }
+    Ok(AnchorBias {
+        position: [anchor.x, anchor.y, anchor.z],
+        distances_m: distances,
+        nodes_m: (0..rows_d)
+            .map(|j| (0..k).map(|b| coefficients[index_of((j, b))]).collect())
+            .collect(),
+        samples: n,
+        rejected: samples.len() - n,
+        raw_rms_m: (raw / n as Real).sqrt(),
+        residual_rms_m: (residual / n as Real).sqrt(),
+    })
+}
+
+/// The median of `values` (reordered); 0 for none.
+fn median(values: &mut [Real]) -> Real {
+    if values.is_empty() {
+        return 0.0;
+    }
+    values.sort_by(Real::total_cmp);
+    let n = values.len();
+    if n % 2 == 1 {
+        values[n / 2]
+    } else {
+        0.5 * (values[n / 2 - 1] + values[n / 2])
+    }
+}
+
+/// A [`RangeCalibration`] bound to a layout: one bias model per anchor, in the layout's order.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RangeCorrection {
+    biases: Vec<AnchorBias>,
+}
+
+impl RangeCorrection {
+    /// The bias of anchor `i`'s range to a tag at `tag` (robot frame), m.
+    pub fn bias(&self, i: usize, tag: &Point3) -> Real {
+        self.biases[i].bias_at(tag)
+    }
+
+    /// `frame` with every range less its bias at the tag position `guess`; a range that would turn
+    /// negative is clamped at zero.
+    pub fn correct(&self, frame: &RangeFrame, guess: &Point3) -> RangeFrame {
+        let mut out = frame.clone();
+        for (i, r) in out.ranges.iter_mut().enumerate() {
+            if let (Some(v), Some(b)) = (r.as_mut(), self.biases.get(i)) {
+                *v = (*v - b.bias_at(guess)).max(0.0);
+            }
+        }
+        out
+    }
+}
