@@ -64,8 +64,10 @@ pub struct FitOptions {
     /// Bearing nodes around each anchor. Default 16 (22.5°): the antenna pattern varies over tens of
     /// degrees, and a walk in 8–16 directions fills them.
     pub nodes: usize,
-    /// Weight of the roughness penalty per node relative to a node's share of the data. Default 0.1:
-    /// it shrinks a second harmonic of the pattern by under 4 % and fills empty nodes smoothly.
+    /// Weight of the roughness penalty per node relative to a node's share of the data. Default 1: a
+    /// second difference costs as much as a residual of its size on a node's worth of samples, which
+    /// keeps the table smooth where samples are few (a real walk covers bearings and distances
+    /// unevenly) and flattens only structure finer than about three nodes.
     pub smoothing: Real,
     /// Samples further than this many robust SDs from the fit are outliers. Default 3.
     pub outlier_sigma: Real,
@@ -75,7 +77,7 @@ impl Default for FitOptions {
     fn default() -> Self {
         Self {
             nodes: 16,
-            smoothing: 0.1,
+            smoothing: 1.0,
             outlier_sigma: 3.0,
         }
     }
@@ -432,8 +434,7 @@ fn fit_anchor(
         // Roughness: λ Σ (second differences)², around each ring and along each distance column, λ
         // scaled to a node's share of the data.
         let lambda = options.smoothing * n_used as Real / unknowns as Real;
-        let mut penalise = |idx: [usize; 3]| {
-            let coef = [1.0, -2.0, 1.0];
+        let mut penalise = |idx: [usize; 3], coef: [Real; 3]| {
             for a in 0..3 {
                 for b in 0..3 {
                     normal[(idx[a], idx[b])] += lambda * coef[a] * coef[b];
@@ -442,16 +443,29 @@ fn fit_anchor(
         };
         for j in 0..rows_d {
             for b in 0..k {
-                penalise([
-                    index_of((j, (b + k - 1) % k)),
-                    index_of((j, b)),
-                    index_of((j, (b + 1) % k)),
-                ]);
+                penalise(
+                    [
+                        index_of((j, (b + k - 1) % k)),
+                        index_of((j, b)),
+                        index_of((j, (b + 1) % k)),
+                    ],
+                    [1.0, -2.0, 1.0],
+                );
             }
         }
+        // Along distance the nodes are unevenly spaced: the divided second difference, scaled to
+        // (1, −2, 1) for even spacing, so a bias linear in distance costs nothing.
         for j in 1..rows_d.saturating_sub(1) {
+            let (h1, h2) = (
+                distances[j] - distances[j - 1],
+                distances[j + 1] - distances[j],
+            );
+            let m = 0.5 * (h1 + h2);
             for b in 0..k {
-                penalise([index_of((j - 1, b)), index_of((j, b)), index_of((j + 1, b))]);
+                penalise(
+                    [index_of((j - 1, b)), index_of((j, b)), index_of((j + 1, b))],
+                    [h2 / m, -(h1 + h2) / m, h1 / m],
+                );
             }
         }
         // A faint pull towards zero keeps a column with neither samples nor neighbours determined.

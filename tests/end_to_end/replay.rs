@@ -198,3 +198,66 @@ fn bad_replay_inputs_get_one_clear_line() {
     );
     assert_eq!(e.lines().count(), 1, "{e}");
 }
+
+/// The Hanyang goals, held out: each case's range calibration is fitted on the *other* case (LOS on
+/// NLOS, NLOS on LOS), then the case replays through the tracking filter and the smoother in
+/// `uwbsim replay`'s own table: causal RMSE ≤ 0.55 m with no fix off by more than 5 m, smoothed RMSE
+/// ≤ 0.40 m.
+#[test]
+fn hanyang_cases_meet_the_goals_with_a_calibration_fitted_on_the_other_case() {
+    let data =
+        uwb_sim::validate::default_data_dir().join("hanyang-outdoor-uwb/Dynamic_measurements");
+    let dir = temp_dir("hanyang-cal");
+    let case = |c: &str| data.join(c).join("Trajectory_A/Case_1");
+    for (fit, apply) in [("LOS", "NLOS"), ("NLOS", "LOS")] {
+        let cal = dir.join(format!("{fit}.json"));
+        let out = uwbsim(&[
+            "replay",
+            case(fit).to_str().unwrap(),
+            "--estimators",
+            "ekf",
+            "--fit-range-calibration",
+            cal.to_str().unwrap(),
+        ])
+        .unwrap();
+        assert!(out.contains("residual RMS"), "{out}");
+        let out = uwbsim(&[
+            "replay",
+            case(apply).to_str().unwrap(),
+            "--range-calibration",
+            cal.to_str().unwrap(),
+        ])
+        .unwrap();
+        let field = |m: &str, k: usize| -> f64 {
+            let row = out.lines().find(|l| l.starts_with(m)).unwrap();
+            row.split_whitespace()
+                .rev()
+                .nth(k)
+                .unwrap()
+                .parse()
+                .unwrap()
+        };
+        // Columns from the right: n, max, p95, median, RMSE.
+        let (ekf_rmse, ekf_max, rts_rmse) = (field("ekf+", 4), field("ekf+", 1), field("rts ", 4));
+        println!(
+            "{apply} with {fit}'s calibration: ekf RMSE {ekf_rmse} max {ekf_max}, rts RMSE {rts_rmse}"
+        );
+        assert!(ekf_rmse <= 0.55 && ekf_max <= 5.0, "{apply}\n{out}");
+        assert!(rts_rmse <= 0.40, "{apply}\n{out}");
+        assert!(
+            out.lines().any(|l| l.starts_with("proposed_rcal+")),
+            "{out}"
+        );
+    }
+    // Fitting and judging on one log in one command is refused.
+    let e = uwbsim(&[
+        "replay",
+        case("LOS").to_str().unwrap(),
+        "--fit-range-calibration",
+        dir.join("x.json").to_str().unwrap(),
+        "--range-calibration",
+        dir.join("LOS.json").to_str().unwrap(),
+    ])
+    .unwrap_err();
+    assert!(e.contains("fit on one log"), "{e}");
+}

@@ -1,0 +1,301 @@
+//! The per-anchor range calibration against what it was given: a known bias pattern (a function of
+//! bearing and distance, as an antenna's group delay and a level-dependent leading edge give) is
+//! recovered from noisy samples, gross outliers do not bend it, ranges corrected with it localize
+//! the tag as unbiased ranges do, and files are checked on the way in.
+
+#![allow(clippy::unwrap_used)]
+
+mod common;
+
+use common::*;
+use nalgebra::Point3;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, Normal};
+use uwb_localize::range_calibration::FitOptions;
+use uwb_localize::registry::{self, EstimatorSpec, Setup};
+use uwb_localize::{
+    AnchorLayout, Calibration, Estimator, NllsParams, NonlinearLs, RangeCalibration, RangeFrame,
+    RangeSample,
+};
+
+/// The bias of anchor `i` at bearing θ (from the anchor) and distance d: a cardioid-like pattern of
+/// ±6 cm, turned per anchor, and 1 cm per metre, with an offset per anchor (paper Table 1's spread).
+fn true_bias(i: usize, theta: f64, d: f64) -> f64 {
+    const OFFSET: [f64; 4] = [-0.010, -0.180, 0.056, -0.029];
+    OFFSET[i] + 0.06 * (theta - i as f64).cos() + 0.02 * (2.0 * theta).sin() + 0.01 * d
+}
+
+fn bias_at(layout: &AnchorLayout, i: usize, tag: &Point3<f64>) -> f64 {
+    let a = layout.anchors()[i];
+    true_bias(i, (tag.y - a.y).atan2(tag.x - a.x), (tag - a).norm())
+}
+
+/// A calibration walk: 16 bearings × 1–5 m, `cycles` noisy ranges per point and anchor.
+fn walk(layout: &AnchorLayout, cycles: usize, sd: f64, rng: &mut ChaCha8Rng) -> Vec<RangeSample> {
+    let noise = Normal::new(0.0, sd).unwrap();
+    let mut out = Vec::new();
+    for k in 0..16 {
+        let a = std::f64::consts::TAU * k as f64 / 16.0;
+        for d in [1.0, 2.0, 3.0, 4.0, 5.0] {
+            let tag = Point3::new(d * a.cos(), d * a.sin(), PAPER_HEIGHT);
+            for _ in 0..cycles {
+                for i in 0..layout.len() {
+                    let range = (tag - layout.anchors()[i]).norm()
+                        + bias_at(layout, i, &tag)
+                        + noise.sample(rng);
+                    out.push(RangeSample {
+                        anchor: i,
+                        tag,
+                        range,
+                    });
+                }
+            }
+        }
+    }
+    out
+}
+
+#[test]
+fn a_known_bias_pattern_is_recovered_between_the_walks_points() {
+    let layout = paper_layout();
+    let mut rng = ChaCha8Rng::seed_from_u64(11);
+    let samples = walk(&layout, 10, 0.03, &mut rng);
+    let cal = RangeCalibration::fit(&layout, &samples, &FitOptions::default(), "walk").unwrap();
+    let correction = cal.for_layout(&layout).unwrap();
+    // Checked at places the walk never stood: random bearings, 1.2–4.8 m.
+    let (mut worst, mut sum_sq, mut n): (f64, f64, f64) = (0.0, 0.0, 0.0);
+    for _ in 0..2000 {
+        let a: f64 = rng.random_range(0.0..std::f64::consts::TAU);
+        let d: f64 = rng.random_range(1.2..4.8);
+        let tag = Point3::new(d * a.cos(), d * a.sin(), PAPER_HEIGHT);
+        for i in 0..4 {
+            let e = correction.bias(i, &tag) - bias_at(&layout, i, &tag);
+            worst = worst.max(e.abs());
+            sum_sq += e * e;
+            n += 1.0;
+        }
+    }
+    // Each of the walk's points averages 10 ranges of 3 cm noise (0.95 cm SD); the interpolation of
+    // the ±8 cm pattern over 22.5° nodes adds under 2 mm. So: under 1 cm RMS, 2.5 cm at worst.
+    let rms = (sum_sq / n).sqrt();
+    println!("bias error RMS {rms} m, worst {worst} m");
+    assert!(rms < 0.01 && worst < 0.025, "RMS {rms} m, worst {worst} m");
+    for a in &cal.anchors {
+        assert!(
+            (a.residual_rms_m - 0.03).abs() < 0.005,
+            "residual {} m against 3 cm of noise",
+            a.residual_rms_m
+        );
+        // A 3σ cut drops 0.27 % of Gaussian samples per pass.
+        assert!(
+            a.rejected * 100 <= a.samples,
+            "{} of {} rejected",
+            a.rejected,
+            a.samples
+        );
+    }
+}
+
+#[test]
+fn gross_outliers_are_rejected_not_fitted() {
+    let layout = paper_layout();
+    let mut rng = ChaCha8Rng::seed_from_u64(5);
+    let mut samples = walk(&layout, 10, 0.03, &mut rng);
+    // One range in twenty is a blocked first path (+1…+4 m) or a false early detection (−1…−3 m).
+    let mut spoiled = 0;
+    for (k, s) in samples.iter_mut().enumerate() {
+        if k % 20 == 7 {
+            s.range += if k % 40 == 7 { 2.5 } else { -2.0 };
+            spoiled += 1;
+        }
+    }
+    let cal = RangeCalibration::fit(&layout, &samples, &FitOptions::default(), "walk").unwrap();
+    let rejected: usize = cal.anchors.iter().map(|a| a.rejected).sum();
+    assert!(
+        rejected >= spoiled && rejected < spoiled + samples.len() / 100,
+        "{rejected} rejected, {spoiled} spoiled"
+    );
+    let correction = cal.for_layout(&layout).unwrap();
+    let tag = Point3::new(2.5, 1.0, PAPER_HEIGHT);
+    for i in 0..4 {
+        let e = (correction.bias(i, &tag) - bias_at(&layout, i, &tag)).abs();
+        assert!(e < 0.015, "anchor {i}: {e} m");
+    }
+}
+
+#[test]
+fn corrected_ranges_localize_like_unbiased_ones() {
+    let layout = paper_layout();
+    let mut rng = ChaCha8Rng::seed_from_u64(3);
+    let cal = RangeCalibration::fit(
+        &layout,
+        &walk(&layout, 10, 0.03, &mut rng),
+        &FitOptions::default(),
+        "walk",
+    )
+    .unwrap();
+    let raw = NonlinearLs::planar(layout.clone(), PAPER_HEIGHT, NllsParams::default()).unwrap();
+    let mut corrected = raw
+        .clone()
+        .with_correction(cal.for_layout(&layout).unwrap());
+    let mut raw = raw;
+    let (mut e_raw, mut e_cor) = (0.0, 0.0);
+    for k in 0..200 {
+        let a = k as f64 * 0.7;
+        let d = 1.5 + (k % 7) as f64 * 0.5;
+        let tag = Point3::new(d * a.cos(), d * a.sin(), PAPER_HEIGHT);
+        let ranges = (0..4)
+            .map(|i| Some((tag - layout.anchors()[i]).norm() + bias_at(&layout, i, &tag)))
+            .collect();
+        let frame = RangeFrame::new(k as f64, ranges);
+        e_raw += (raw.estimate(&frame).unwrap().position - tag).xy().norm() / 200.0;
+        e_cor += (corrected.estimate(&frame).unwrap().position - tag)
+            .xy()
+            .norm()
+            / 200.0;
+    }
+    // Table 1's offsets alone put the raw fix decimetres off; corrected, what is left is the table's
+    // error (under 1 cm RMS per range, above), which a 0.5 m array turns into a few centimetres.
+    println!("mean error raw {e_raw} m, corrected {e_cor} m");
+    assert!(e_raw > 0.2, "raw mean error {e_raw} m");
+    assert!(
+        e_cor < 0.04 && e_cor < e_raw / 10.0,
+        "corrected mean error {e_cor} m"
+    );
+}
+
+#[test]
+fn the_registry_applies_it_to_the_estimators_beyond_the_paper_and_proposed_rcal() {
+    let layout = paper_layout();
+    let mut rng = ChaCha8Rng::seed_from_u64(9);
+    let cal = RangeCalibration::fit(
+        &layout,
+        &walk(&layout, 5, 0.02, &mut rng),
+        &FitOptions::default(),
+        "walk",
+    )
+    .unwrap();
+    let none = Calibration::none();
+    let setup = Setup {
+        layout: &layout,
+        tag_height: PAPER_HEIGHT,
+        calibration: &none,
+        range_calibration: Some(&cal),
+    };
+    let tag = Point3::new(3.0, -1.0, PAPER_HEIGHT);
+    let frame = RangeFrame::new(
+        0.0,
+        (0..4)
+            .map(|i| Some((tag - layout.anchors()[i]).norm() + bias_at(&layout, i, &tag)))
+            .collect(),
+    );
+    let error = |spec: &EstimatorSpec| match registry::build(spec, &setup).unwrap() {
+        registry::Built::Causal(mut e) => (e.estimate(&frame).unwrap().position - tag).xy().norm(),
+        registry::Built::Offline(_) => unreachable!(),
+    };
+    assert!(error(&EstimatorSpec::named("nlls")) < 0.02);
+    assert!(
+        error(&registry::proposed_range_calibrated()) < error(&EstimatorSpec::named("proposed"))
+    );
+    let mut off = EstimatorSpec::named("nlls");
+    off.params.insert(
+        registry::RANGE_CALIBRATION.into(),
+        registry::ParamValue::Bool(false),
+    );
+    let raw = error(&off);
+    assert!(
+        raw > 5.0 * error(&EstimatorSpec::named("nlls")),
+        "switched off, the biases stay: {raw}"
+    );
+    assert_eq!(
+        registry::default_specs(true)
+            .iter()
+            .map(|s| s.name.as_str())
+            .collect::<Vec<_>>(),
+        [
+            "ls",
+            "rwls",
+            "mhb",
+            "proposed",
+            "proposed_rcal",
+            "nlls",
+            "ekf"
+        ]
+    );
+}
+
+#[test]
+fn it_follows_anchor_positions_and_refuses_a_layout_it_was_not_fitted_for() {
+    let layout = paper_layout();
+    let mut rng = ChaCha8Rng::seed_from_u64(2);
+    let cal = RangeCalibration::fit(
+        &layout,
+        &walk(&layout, 3, 0.02, &mut rng),
+        &FitOptions::default(),
+        "walk",
+    )
+    .unwrap();
+    // The same anchors numbered in another order get their own biases.
+    let mut swapped: Vec<_> = layout.anchors().to_vec();
+    swapped.swap(0, 1);
+    let swapped = AnchorLayout::new(swapped).unwrap();
+    let tag = Point3::new(2.0, 2.0, PAPER_HEIGHT);
+    let (a, b) = (
+        cal.for_layout(&layout).unwrap(),
+        cal.for_layout(&swapped).unwrap(),
+    );
+    assert_eq!(a.bias(0, &tag), b.bias(1, &tag));
+    assert_eq!(a.bias(1, &tag), b.bias(0, &tag));
+    let mut moved: Vec<_> = layout.anchors().to_vec();
+    moved[2].x += 0.1;
+    let err = cal
+        .for_layout(&AnchorLayout::new(moved).unwrap())
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("anchor 2") && err.contains("not in the calibration"),
+        "{err}"
+    );
+}
+
+#[test]
+fn files_round_trip_and_bad_ones_are_refused() {
+    let layout = paper_layout();
+    let mut rng = ChaCha8Rng::seed_from_u64(4);
+    let cal = RangeCalibration::fit(
+        &layout,
+        &walk(&layout, 3, 0.02, &mut rng),
+        &FitOptions::default(),
+        "walk",
+    )
+    .unwrap();
+    let json = serde_json::to_string(&cal).unwrap();
+    let back: RangeCalibration = serde_json::from_str(&json).unwrap();
+    assert_eq!(back, cal);
+    let bad = |edit: &dyn Fn(&mut serde_json::Value)| {
+        let mut v: serde_json::Value = serde_json::from_str(&json).unwrap();
+        edit(&mut v);
+        serde_json::from_str::<RangeCalibration>(&v.to_string())
+            .unwrap_err()
+            .to_string()
+    };
+    assert!(bad(&|v| v["anchors"][1]["nodes_m"][0][3] = 99.0.into()).contains("beyond"));
+    assert!(bad(&|v| v["anchors"][0]["distances_m"][1] = 0.0.into()).contains("increasing"));
+    assert!(bad(&|v| v["anchors"] = serde_json::json!([])).contains("no anchors"));
+    assert!(bad(&|v| v["extra"] = 1.into()).contains("unknown field"));
+    let row_short = bad(&|v| {
+        v["anchors"][0]["nodes_m"][0].as_array_mut().unwrap().pop();
+    });
+    assert!(row_short.contains("same number"), "{row_short}");
+    // Too few samples for an anchor, and samples of an anchor the layout lacks.
+    let few: Vec<RangeSample> = walk(&layout, 1, 0.02, &mut rng)
+        .into_iter()
+        .filter(|s| s.anchor != 3 || s.tag.x > 4.0)
+        .collect();
+    let err = RangeCalibration::fit(&layout, &few, &FitOptions::default(), "few").unwrap_err();
+    assert!(err.to_string().contains("anchor 3"), "{err}");
+    let mut stray = few.clone();
+    stray[0].anchor = 7;
+    assert!(RangeCalibration::fit(&layout, &stray, &FitOptions::default(), "x").is_err());
+}
