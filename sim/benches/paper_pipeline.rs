@@ -10,7 +10,7 @@ use uwb_sim::rng::stream_rng;
 
 fn pipeline(c: &mut Criterion) {
     let setup = PaperSetup::paper().expect("paper setup");
-    let calibration = setup
+    let (calibration, ranges) = setup
         .calibrate(&mut stream_rng(1, 0, 0))
         .expect("calibration");
     let samples: Vec<_> = ReferencePath::Square.samples(2000, setup.speed).collect();
@@ -19,7 +19,7 @@ fn pipeline(c: &mut Criterion) {
     group.bench_function("square_lap_2000_frames", |b| {
         let mut rng = stream_rng(1, 0, 1);
         b.iter(|| {
-            let mut p = Pipeline::new(&setup, calibration.clone()).expect("pipeline");
+            let mut p = Pipeline::new(&setup, calibration.clone(), &ranges).expect("pipeline");
             let mut acc = 0.0;
             for &(t, truth) in &samples {
                 acc += p.step(t, truth, &mut rng).expect("step")[3];

@@ -1,10 +1,11 @@
 //! One seeded run of the paper's simulation, and the average over many.
 
 use nalgebra::{Point3, Vector2};
+use uwb_localize::range_calibration::FitOptions;
 use uwb_localize::{
     AnchorLayout, Calibration, CalibrationPoint, ComponentWise, EkfParams, Estimator, LeastSquares,
-    LocalizeError, ModifiedHyperbolic, NllsParams, NonlinearLs, RangeEkf, RangeFrame,
-    ResidualWeighted,
+    LocalizeError, ModifiedHyperbolic, NllsParams, NonlinearLs, RangeCalibration, RangeEkf,
+    RangeFrame, RangeSample, ResidualWeighted,
 };
 
 use super::{GaussianRangeChannel, ReferencePath};
@@ -81,10 +82,16 @@ impl PaperSetup {
     }
 
     /// The initial calibration of Sec. 2.3.1 with the simulated channel: LS samples at each calibration
-    /// point, averaged, then Eq. (10).
-    pub fn calibrate(&self, rng: &mut SimRng) -> Result<Calibration, LocalizeError> {
+    /// point, averaged, then Eq. (10); and from the same ranges the per-anchor range calibration the
+    /// estimators beyond the paper use (four bearings at one distance: it sees each anchor's constant
+    /// bias, which is all Table 1's channel has).
+    pub fn calibrate(
+        &self,
+        rng: &mut SimRng,
+    ) -> Result<(Calibration, RangeCalibration), LocalizeError> {
         let mut ls = LeastSquares::planar(self.layout.clone(), self.tag_height)?;
         let mut scratch = Vec::new();
+        let mut samples = Vec::new();
         let mut points = Vec::with_capacity(self.calibration_directions_deg.len());
         for &deg in &self.calibration_directions_deg {
             let truth = Vector2::new(deg.to_radians().cos(), deg.to_radians().sin())
@@ -96,9 +103,23 @@ impl PaperSetup {
                     frame
                 })
                 .collect();
+            let tag = self.tag_at(truth);
+            for f in &frames {
+                for (anchor, r) in f.ranges.iter().enumerate() {
+                    if let Some(range) = *r {
+                        samples.push(RangeSample { anchor, tag, range });
+                    }
+                }
+            }
             points.push(CalibrationPoint::collect(&mut ls, truth, &frames)?);
         }
-        Calibration::from_points(points)
+        let ranges = RangeCalibration::fit(
+            &self.layout,
+            &samples,
+            &FitOptions::default(),
+            "the paper's calibration points",
+        )?;
+        Ok((Calibration::from_points(points)?, ranges))
     }
 }
 
@@ -168,8 +189,14 @@ pub struct Pipeline<'a> {
 }
 
 impl<'a> Pipeline<'a> {
-    /// The estimators of the comparison, the proposed method with `calibration`.
-    pub fn new(setup: &'a PaperSetup, calibration: Calibration) -> Result<Self, LocalizeError> {
+    /// The estimators of the comparison, the proposed method with `calibration`, the estimators beyond
+    /// the paper with `ranges`.
+    pub fn new(
+        setup: &'a PaperSetup,
+        calibration: Calibration,
+        ranges: &RangeCalibration,
+    ) -> Result<Self, LocalizeError> {
+        let correction = ranges.for_layout(&setup.layout)?;
         Ok(Self {
             setup,
             proposed: ComponentWise::new(setup.layout.clone(), setup.tag_height, calibration)?,
@@ -179,8 +206,10 @@ impl<'a> Pipeline<'a> {
                 setup.layout.clone(),
                 setup.tag_height,
                 NllsParams::default(),
-            )?,
-            ekf: RangeEkf::new(setup.layout.clone(), setup.tag_height, EkfParams::default())?,
+            )?
+            .with_correction(correction.clone()),
+            ekf: RangeEkf::new(setup.layout.clone(), setup.tag_height, EkfParams::default())?
+                .with_correction(correction),
             true_ranges: Vec::with_capacity(setup.layout.len()),
             frame: RangeFrame::default(),
         })
@@ -219,9 +248,9 @@ pub fn run_path(
     run: u64,
 ) -> Result<MethodStats, PaperError> {
     let (calibration_stream, path_stream) = streams(path);
-    let calibration = setup.calibrate(&mut stream_rng(seed, run, calibration_stream))?;
+    let (calibration, ranges) = setup.calibrate(&mut stream_rng(seed, run, calibration_stream))?;
     let mut rng = stream_rng(seed, run, path_stream);
-    let mut pipeline = Pipeline::new(setup, calibration)?;
+    let mut pipeline = Pipeline::new(setup, calibration, &ranges)?;
 
     let n = setup.estimates_per_path;
     let mut errors: [Vec<f64>; 8] = std::array::from_fn(|_| Vec::with_capacity(n));
