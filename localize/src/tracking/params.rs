@@ -34,9 +34,10 @@ pub struct EkfParams {
     /// threshold of 10 dB has twice the LOS SD.
     pub nlos_scale_db: Real,
     /// The filter starts again from the current frame's fix when at least half of the last
-    /// `reset_after` ranges were rejected (1 to 64). Default 8: two cycles of a four-anchor robot. Half,
-    /// not all: a track that has slid onto the mirror image of the tag across two anchors keeps
-    /// accepting those two while it rejects the others.
+    /// `reset_after` ranges were rejected (1 to 64). Default 16: four cycles of a four-anchor robot,
+    /// 0.4 s at 10 Hz; sooner, a restart lands on a fix that NLOS has spoiled as well (behind racks);
+    /// later, the track stays lost for longer. Half, not all: a track that has slid onto the mirror
+    /// image of the tag across two anchors keeps accepting those two while it rejects the others.
     pub reset_after: usize,
     /// Longest time without an accepted range before the filter starts again, s. Default 2 s: a
     /// person moves about as far as the position SD allows for in that time.
@@ -61,7 +62,7 @@ impl Default for EkfParams {
             bias_walk: 0.005,
             nlos_gap_db: 6.0,
             nlos_scale_db: 4.0,
-            reset_after: 8,
+            reset_after: 16,
             max_coast_s: 2.0,
             initial_speed_sd: 1.5,
             odometry_speed_sd: 0.05,
