@@ -125,7 +125,11 @@ impl CalibrationBench {
 impl Simulation {
     /// The initial calibration (paper Sec. 2.3.1) with this run's devices, in an empty room: the tag
     /// held still at each calibration point at its own height, facing the robot.
-    pub(super) fn calibrate(&mut self, layout: &AnchorLayout, seed: u64) -> Result<Calibration, RunError> {
+    pub(super) fn calibrate(
+        &mut self,
+        layout: &AnchorLayout,
+        seed: u64,
+    ) -> Result<Calibration, RunError> {
         let cal = self.scenario.config.calibration.clone();
         let mut bench = CalibrationBench::new(self, seed, streams::CALIBRATION)?;
         let mut ls = LeastSquares::planar(layout.clone(), self.tag_height)?;
