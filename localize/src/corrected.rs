@@ -17,6 +17,8 @@ pub struct RangeCorrected {
     correction: RangeCorrection,
     start: LeastSquares,
     last: Option<(Real, Point3)>,
+    /// The corrected frame, its buffers reused from frame to frame.
+    scratch: RangeFrame,
 }
 
 impl RangeCorrected {
@@ -31,6 +33,7 @@ impl RangeCorrected {
             correction,
             start,
             last: None,
+            scratch: RangeFrame::default(),
         }
     }
 }
@@ -49,7 +52,10 @@ impl Estimator for RangeCorrected {
             _ => self.start.estimate(frame).ok().map(|e| e.position),
         };
         let result = match guess {
-            Some(g) => self.inner.estimate(&self.correction.correct(frame, &g)),
+            Some(g) => {
+                self.correction.correct_into(frame, &g, &mut self.scratch);
+                self.inner.estimate(&self.scratch)
+            }
             None => self.inner.estimate(frame),
         };
         if let Ok(e) = &result {

@@ -15,3 +15,15 @@ pub type Point2 = nalgebra::Point2<Real>;
 pub type Vector2 = nalgebra::Vector2<Real>;
 /// A 2 × 2 matrix (covariances in the anchors' plane).
 pub type Matrix2 = nalgebra::Matrix2<Real>;
+
+/// The median of `values` (reordered in place; the mean of the middle two for an even count), `None`
+/// for none.
+pub fn median(values: &mut [Real]) -> Option<Real> {
+    values.sort_by(Real::total_cmp);
+    let n = values.len();
+    match n {
+        0 => None,
+        _ if n % 2 == 1 => Some(values[n / 2]),
+        _ => Some(0.5 * (values[n / 2 - 1] + values[n / 2])),
+    }
+}

@@ -230,24 +230,33 @@ impl NonlinearLs {
         start: Option<Point3>,
     ) -> Result<Solution, LocalizeError> {
         frame.validate(self.linear.layout().len())?;
-        let first = self.solve_ranges(frame, start)?;
-        match &self.correction {
-            None => Ok(first),
-            Some(c) => {
-                let corrected = c.correct(frame, &first.position);
-                self.solve_ranges(&corrected, Some(first.position))
-            }
+        let first = self.solve_ranges(frame, start, None)?;
+        if self.correction.is_none() {
+            return Ok(first);
         }
+        self.solve_ranges(frame, Some(first.position), Some(first.position))
     }
 
+    /// The fix of `frame`'s ranges, each less its bias at `corrected_at` when given.
     fn solve_ranges(
         &mut self,
         frame: &RangeFrame,
         start: Option<Point3>,
+        corrected_at: Option<Point3>,
     ) -> Result<Solution, LocalizeError> {
         match self.linear.dimension() {
-            Dimension::Planar { tag_height } => self.solve_planar(frame, tag_height, start),
-            Dimension::Spatial => self.solve_spatial(frame, start),
+            Dimension::Planar { tag_height } => {
+                self.solve_planar(frame, tag_height, start, corrected_at)
+            }
+            Dimension::Spatial => self.solve_spatial(frame, start, corrected_at),
+        }
+    }
+
+    /// Anchor `i`'s range `r`, less its bias at `at` when asked and a correction is set.
+    fn range(&self, i: usize, r: Real, at: Option<&Point3>) -> Real {
+        match (&self.correction, at) {
+            (Some(c), Some(p)) => (r - c.bias(i, p)).max(0.0),
+            _ => r,
         }
     }
 
@@ -256,6 +265,7 @@ impl NonlinearLs {
         frame: &RangeFrame,
         tag_height: Real,
         start: Option<Point3>,
+        corrected_at: Option<Point3>,
     ) -> Result<Solution, LocalizeError> {
         let anchors = self.linear.layout().anchors();
         let mut terms = [Term::<2> {
@@ -264,13 +274,13 @@ impl NonlinearLs {
             range: 0.0,
         }; crate::MAX_ANCHORS];
         let mut n = 0;
-        for (r, a) in frame.ranges.iter().zip(anchors) {
+        for (i, (r, a)) in frame.ranges.iter().zip(anchors).enumerate() {
             if let Some(r) = *r {
                 let dz = tag_height - a.z;
                 terms[n] = Term {
                     anchor: SVector::<Real, 2>::new(a.x, a.y),
                     fixed_sq: dz * dz,
-                    range: r,
+                    range: self.range(i, r, corrected_at.as_ref()),
                 };
                 n += 1;
             }
@@ -308,17 +318,19 @@ impl NonlinearLs {
         &mut self,
         frame: &RangeFrame,
         start: Option<Point3>,
+        corrected_at: Option<Point3>,
     ) -> Result<Solution, LocalizeError> {
         let anchors = self.linear.layout().anchors();
         let terms: Vec<Term<3>> = frame
             .ranges
             .iter()
             .zip(anchors)
-            .filter_map(|(r, a)| {
+            .enumerate()
+            .filter_map(|(i, (r, a))| {
                 r.map(|range| Term {
                     anchor: a.coords,
                     fixed_sq: 0.0,
-                    range,
+                    range: self.range(i, range, corrected_at.as_ref()),
                 })
             })
             .collect();

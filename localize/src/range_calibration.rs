@@ -28,7 +28,7 @@
 //! calibrated anchor at its position (within [`POSITION_TOLERANCE_M`]), so a log that numbers the same
 //! anchors differently is still corrected right, and a layout it was not fitted for is refused.
 
-use crate::math::{Point3, Real};
+use crate::math::{Point3, Real, median};
 use crate::{AnchorLayout, LocalizeError, RangeFrame};
 
 /// Most distance nodes of a table.
@@ -492,9 +492,9 @@ fn fit_anchor(
             .filter(|(_, u)| **u)
             .map(|(r, _)| *r)
             .collect();
-        let centre = median(&mut inliers);
+        let centre = median(&mut inliers).unwrap_or(0.0);
         let mut deviations: Vec<Real> = inliers.iter().map(|r| (r - centre).abs()).collect();
-        let sd = 1.4826 * median(&mut deviations);
+        let sd = 1.4826 * median(&mut deviations).unwrap_or(0.0);
         let threshold = (options.outlier_sigma * sd).max(MIN_OUTLIER_THRESHOLD_M);
         for (u, r) in used.iter_mut().zip(&residuals) {
             *u = (r - centre).abs() <= threshold;
@@ -522,20 +522,6 @@ fn fit_anchor(
     })
 }
 
-/// The median of `values` (reordered); 0 for none.
-fn median(values: &mut [Real]) -> Real {
-    if values.is_empty() {
-        return 0.0;
-    }
-    values.sort_by(Real::total_cmp);
-    let n = values.len();
-    if n % 2 == 1 {
-        values[n / 2]
-    } else {
-        0.5 * (values[n / 2 - 1] + values[n / 2])
-    }
-}
-
 /// A [`RangeCalibration`] bound to a layout: one bias model per anchor, in the layout's order.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RangeCorrection {
@@ -548,15 +534,20 @@ impl RangeCorrection {
         self.biases[i].bias_at(tag)
     }
 
-    /// `frame` with every range less its bias at the tag position `guess`; a range that would turn
-    /// negative is clamped at zero.
-    pub fn correct(&self, frame: &RangeFrame, guess: &Point3) -> RangeFrame {
-        let mut out = frame.clone();
-        for (i, r) in out.ranges.iter_mut().enumerate() {
-            if let (Some(v), Some(b)) = (r.as_mut(), self.biases.get(i)) {
-                *v = (*v - b.bias_at(guess)).max(0.0);
-            }
-        }
-        out
+    /// `frame`'s ranges less their biases at the tag position `guess`, into `out` (whose buffers are
+    /// reused); a range that would turn negative is clamped at zero.
+    pub fn correct_into(&self, frame: &RangeFrame, guess: &Point3, out: &mut RangeFrame) {
+        // Field by field: a derived `clone_from` would allocate anew.
+        out.t = frame.t;
+        out.times.clone_from(&frame.times);
+        out.levels.clone_from(&frame.levels);
+        out.ranges.clear();
+        out.ranges
+            .extend(frame.ranges.iter().enumerate().map(|(i, r)| {
+                r.map(|v| match self.biases.get(i) {
+                    Some(b) => (v - b.bias_at(guess)).max(0.0),
+                    None => v,
+                })
+            }));
     }
 }

@@ -159,13 +159,26 @@ pub const DEFAULT_ESTIMATORS: &[&str] = &["ls", "rwls", "mhb", "proposed", "nlls
 /// The name of the extra row: the proposed method on ranges with their per-anchor bias removed.
 pub const PROPOSED_RANGE_CALIBRATED: &str = "proposed_rcal";
 
-/// The default estimators as specs: [`DEFAULT_ESTIMATORS`], and with a range calibration also
-/// [`PROPOSED_RANGE_CALIBRATED`] after `proposed`.
+/// The estimators a run feeds when its world names none: [`DEFAULT_ESTIMATORS`], and with a range
+/// calibration also [`PROPOSED_RANGE_CALIBRATED`] after `proposed`.
 pub fn default_specs(range_calibrated: bool) -> Vec<EstimatorSpec> {
+    specs_of_kinds(DEFAULT_ESTIMATORS.iter().copied(), range_calibrated)
+}
+
+/// Every built-in kind, the offline smoother included (what a log replays through by default), with
+/// [`PROPOSED_RANGE_CALIBRATED`] as in [`default_specs`].
+pub fn all_specs(range_calibrated: bool) -> Vec<EstimatorSpec> {
+    specs_of_kinds(KINDS.iter().map(|k| k.name), range_calibrated)
+}
+
+fn specs_of_kinds<'a>(
+    kinds: impl Iterator<Item = &'a str>,
+    range_calibrated: bool,
+) -> Vec<EstimatorSpec> {
     let mut specs = Vec::new();
-    for name in DEFAULT_ESTIMATORS {
+    for name in kinds {
         specs.push(EstimatorSpec::named(name));
-        if range_calibrated && *name == "proposed" {
+        if range_calibrated && name == "proposed" {
             specs.push(proposed_range_calibrated());
         }
     }

@@ -56,12 +56,17 @@ fn walk(layout: &AnchorLayout, cycles: usize, sd: f64, rng: &mut ChaCha8Rng) -> 
     out
 }
 
+/// The calibration of `samples` with the documented defaults.
+fn fit(layout: &AnchorLayout, samples: &[RangeSample]) -> RangeCalibration {
+    RangeCalibration::fit(layout, samples, &FitOptions::default(), "walk").unwrap()
+}
+
 #[test]
 fn a_known_bias_pattern_is_recovered_between_the_walks_points() {
     let layout = paper_layout();
     let mut rng = ChaCha8Rng::seed_from_u64(11);
     let samples = walk(&layout, 10, 0.03, &mut rng);
-    let cal = RangeCalibration::fit(&layout, &samples, &FitOptions::default(), "walk").unwrap();
+    let cal = fit(&layout, &samples);
     let correction = cal.for_layout(&layout).unwrap();
     // Checked at places the walk never stood: random bearings, 1.2–4.8 m.
     let (mut worst, mut sum_sq, mut n): (f64, f64, f64) = (0.0, 0.0, 0.0);
@@ -110,7 +115,7 @@ fn gross_outliers_are_rejected_not_fitted() {
             spoiled += 1;
         }
     }
-    let cal = RangeCalibration::fit(&layout, &samples, &FitOptions::default(), "walk").unwrap();
+    let cal = fit(&layout, &samples);
     let rejected: usize = cal.anchors.iter().map(|a| a.rejected).sum();
     assert!(
         rejected >= spoiled && rejected < spoiled + samples.len() / 100,
@@ -128,13 +133,7 @@ fn gross_outliers_are_rejected_not_fitted() {
 fn corrected_ranges_localize_like_unbiased_ones() {
     let layout = paper_layout();
     let mut rng = ChaCha8Rng::seed_from_u64(3);
-    let cal = RangeCalibration::fit(
-        &layout,
-        &walk(&layout, 10, 0.03, &mut rng),
-        &FitOptions::default(),
-        "walk",
-    )
-    .unwrap();
+    let cal = fit(&layout, &walk(&layout, 10, 0.03, &mut rng));
     let raw = NonlinearLs::planar(layout.clone(), PAPER_HEIGHT, NllsParams::default()).unwrap();
     let mut corrected = raw
         .clone()
@@ -169,13 +168,7 @@ fn corrected_ranges_localize_like_unbiased_ones() {
 fn the_registry_applies_it_to_the_estimators_beyond_the_paper_and_proposed_rcal() {
     let layout = paper_layout();
     let mut rng = ChaCha8Rng::seed_from_u64(9);
-    let cal = RangeCalibration::fit(
-        &layout,
-        &walk(&layout, 5, 0.02, &mut rng),
-        &FitOptions::default(),
-        "walk",
-    )
-    .unwrap();
+    let cal = fit(&layout, &walk(&layout, 5, 0.02, &mut rng));
     let none = Calibration::none();
     let setup = Setup {
         layout: &layout,
@@ -229,13 +222,7 @@ fn the_registry_applies_it_to_the_estimators_beyond_the_paper_and_proposed_rcal(
 fn it_follows_anchor_positions_and_refuses_a_layout_it_was_not_fitted_for() {
     let layout = paper_layout();
     let mut rng = ChaCha8Rng::seed_from_u64(2);
-    let cal = RangeCalibration::fit(
-        &layout,
-        &walk(&layout, 3, 0.02, &mut rng),
-        &FitOptions::default(),
-        "walk",
-    )
-    .unwrap();
+    let cal = fit(&layout, &walk(&layout, 3, 0.02, &mut rng));
     // The same anchors numbered in another order get their own biases.
     let mut swapped: Vec<_> = layout.anchors().to_vec();
     swapped.swap(0, 1);
@@ -263,13 +250,7 @@ fn it_follows_anchor_positions_and_refuses_a_layout_it_was_not_fitted_for() {
 fn files_round_trip_and_bad_ones_are_refused() {
     let layout = paper_layout();
     let mut rng = ChaCha8Rng::seed_from_u64(4);
-    let cal = RangeCalibration::fit(
-        &layout,
-        &walk(&layout, 3, 0.02, &mut rng),
-        &FitOptions::default(),
-        "walk",
-    )
-    .unwrap();
+    let cal = fit(&layout, &walk(&layout, 3, 0.02, &mut rng));
     let json = serde_json::to_string(&cal).unwrap();
     let back: RangeCalibration = serde_json::from_str(&json).unwrap();
     assert_eq!(back, cal);

@@ -13,3 +13,9 @@ pub fn write_atomically(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     file.sync_all()?;
     std::fs::rename(&partial, path)
 }
+
+/// Writes `value` as pretty JSON, atomically ([`write_atomically`]).
+pub fn write_json_atomically(path: &Path, value: &impl serde::Serialize) -> std::io::Result<()> {
+    let text = serde_json::to_string_pretty(value)?;
+    write_atomically(path, text.as_bytes())
+}

@@ -9,8 +9,8 @@ use uwb_localize::{Calibration, RangeCalibration};
 
 use crate::replay::input::{CsvLogOptions, RangeLog, read_csv_log, read_hanyang};
 use crate::replay::{
-    ReplayRecorder, default_log_specs, fit_range_calibration, read_recorded, replay_log,
-    replay_recorded, select_estimators,
+    ReplayRecorder, fit_range_calibration, read_recorded, replay_log, replay_recorded,
+    select_estimators,
 };
 
 /// Options of `uwbsim replay`.
@@ -89,16 +89,11 @@ fn classify(args: &ReplayArgs) -> anyhow::Result<Input> {
     }
 }
 
-fn load_calibration(path: Option<&Path>) -> anyhow::Result<Calibration> {
-    let Some(path) = path else {
-        return Ok(Calibration::none());
-    };
-    let text = std::fs::read_to_string(path)
-        .with_context(|| format!("{}: cannot read", path.display()))?;
-    serde_json::from_str(&text).with_context(|| format!("{}: not a calibration", path.display()))
-}
-
-fn load_range_calibration(path: Option<&Path>) -> anyhow::Result<Option<RangeCalibration>> {
+/// Reads the JSON file `path` as a `what`, when one is given.
+fn load_json<T: serde::de::DeserializeOwned>(
+    path: Option<&Path>,
+    what: &str,
+) -> anyhow::Result<Option<T>> {
     let Some(path) = path else {
         return Ok(None);
     };
@@ -106,14 +101,13 @@ fn load_range_calibration(path: Option<&Path>) -> anyhow::Result<Option<RangeCal
         .with_context(|| format!("{}: cannot read", path.display()))?;
     serde_json::from_str(&text)
         .map(Some)
-        .with_context(|| format!("{}: not a range calibration", path.display()))
+        .with_context(|| format!("{}: not a {what}", path.display()))
 }
 
 /// Fits a range calibration from `log` and writes it to `path` (atomically); prints its table.
 fn fit_and_save(log: &RangeLog, path: &Path, out: &mut dyn Write) -> anyhow::Result<()> {
     let calibration = fit_range_calibration(log)?;
-    let json = serde_json::to_string_pretty(&calibration)?;
-    crate::output::write_atomically(path, json.as_bytes())
+    crate::output::write_json_atomically(path, &calibration)
         .with_context(|| format!("{}: cannot write", path.display()))?;
     writeln!(
         out,
@@ -235,13 +229,15 @@ pub(super) fn run(args: &ReplayArgs, out: &mut dyn Write) -> anyhow::Result<()> 
                 }
                 fit_and_save(&log, path, out)?;
             }
-            let range_calibration = load_range_calibration(args.range_calibration.as_deref())?;
+            let range_calibration: Option<RangeCalibration> =
+                load_json(args.range_calibration.as_deref(), "range calibration")?;
             let selected = select_estimators(
-                &default_log_specs(range_calibration.is_some()),
+                &uwb_localize::registry::all_specs(range_calibration.is_some()),
                 &args.estimators,
             )?;
             let methods: Vec<String> = selected.iter().map(|s| s.name.clone()).collect();
-            let calibration = load_calibration(args.calibration.as_deref())?;
+            let calibration: Calibration = load_json(args.calibration.as_deref(), "calibration")?
+                .unwrap_or_else(Calibration::none);
             let calibrated = !calibration.points.is_empty();
             let mut recorder = open_recorder(
                 args.out.as_deref(),

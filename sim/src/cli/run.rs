@@ -143,8 +143,7 @@ pub(super) fn run(args: &RunArgs, out: &mut dyn Write) -> anyhow::Result<()> {
         None => None,
     };
     if let Some(path) = &args.summary_json {
-        let text = serde_json::to_string_pretty(&report.summary_json())?;
-        crate::output::write_atomically(path, text.as_bytes())
+        crate::output::write_json_atomically(path, &report.summary_json())
             .with_context(|| format!("{}: cannot write", path.display()))?;
     }
     writeln!(
@@ -165,6 +164,12 @@ pub(super) fn run(args: &RunArgs, out: &mut dyn Write) -> anyhow::Result<()> {
         writeln!(
             out,
             "note: the initial calibration failed ({why}); proposed runs without its bias correction"
+        )?;
+    }
+    if let Some(why) = sim.range_calibration_failure() {
+        writeln!(
+            out,
+            "note: the range calibration failed ({why}); every estimator uses the raw ranges"
         )?;
     }
     writeln!(out)?;

@@ -206,10 +206,7 @@ pub(super) fn merge(args: &MergeArgs, out: &mut dyn Write) -> anyhow::Result<()>
         shard: Shard::ALL,
         ..manifest.clone()
     };
-    crate::output::write_atomically(
-        &dir.join(crate::study::execute::MANIFEST),
-        serde_json::to_string_pretty(&whole)?.as_bytes(),
-    )?;
+    crate::output::write_json_atomically(&dir.join(crate::study::execute::MANIFEST), &whole)?;
     // Run 0's trajectory (for the report's plot) from the shard that ran it.
     if let Some(t) = manifests
         .iter()

@@ -40,19 +40,6 @@ pub enum ReplayError {
     Record(#[from] RecordError),
 }
 
-/// The estimators a log replays through by default: every built-in, the offline smoother included,
-/// and with a range calibration the extra row [`registry::PROPOSED_RANGE_CALIBRATED`].
-pub fn default_log_specs(range_calibrated: bool) -> Vec<EstimatorSpec> {
-    let mut specs = Vec::new();
-    for k in registry::KINDS {
-        specs.push(EstimatorSpec::named(k.name));
-        if range_calibrated && k.name == "proposed" {
-            specs.push(registry::proposed_range_calibrated());
-        }
-    }
-    specs
-}
-
 /// A tag moving faster than this between frames is a gap in the track, not motion, m/s.
 const MAX_TRACK_SPEED_M_S: f64 = 10.0;
 

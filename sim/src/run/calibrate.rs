@@ -16,85 +16,34 @@ use crate::rng::{SimRng, stream_rng};
 use crate::world::trajectory::PathConfig;
 use crate::world::{Contents, World};
 
-/// The setting of a calibration: the robot alone in an empty room, with a copy of the run's devices
-/// and a random stream of its own, so calibrating changes nothing the run draws.
+/// What a calibration draws with: a copy of the run's devices and a random stream of its own, so
+/// calibrating changes nothing the run draws; and the calibration's own clock.
 struct CalibrationBench {
-    room: World,
     devices: Devices,
     rng: SimRng,
     t: f64,
 }
 
 impl CalibrationBench {
-    fn new(sim: &Simulation, seed: u64, stream: u64) -> Result<Self, RunError> {
-        Ok(Self {
-            room: World::build_with(&sim.scenario, Contents::RobotOnly)?,
+    fn new(sim: &Simulation, seed: u64, stream: u64) -> Self {
+        Self {
             devices: sim.devices.clone(),
             rng: stream_rng(seed, 0, stream),
             t: 0.0,
-        })
+        }
     }
 
-    /// `samples` frames with the person standing at `in_robot` (robot frame), facing away from the
-    /// robot's centre and wearing the tag as in the run, in a room of their own (robot and person
-    /// only); and the tag's position in the robot frame.
-    fn stand(
+    /// `samples` cycles of exchanges in `room` with the tag antenna at `tag` (world frame).
+    fn frames(
         &mut self,
         sim: &mut Simulation,
-        in_robot: Vector2<f64>,
-        samples: usize,
-    ) -> Result<(Vec<RangeFrame>, Point3<f64>), RunError> {
-        let world_from_robot = self.room.world_from_robot();
-        let bearing = in_robot.y.atan2(in_robot.x);
-        let at = world_from_robot * Point3::new(in_robot.x, in_robot.y, 0.0);
-        let heading = bearing + world_from_robot.rotation.euler_angles().2;
-        let mut scenario = sim.scenario.clone();
-        scenario.config.person.path = PathConfig::Static {
-            position: [at.x, at.y],
-            heading_deg: heading.to_degrees(),
-        };
-        let room = World::build_with(&scenario, Contents::RobotAndPerson)?;
-        let tag = room.world_from_person() * sim.mounts.tag;
-        let anchors = sim.mounts.anchors.len();
-        let slot = sim.scenario.config.ranging.slot_s(anchors);
-        let frames = (0..samples)
-            .map(|_| {
-                let ranges = (0..anchors)
-                    .map(|i| {
-                        self.t += slot;
-                        let poses = LinkPoses {
-                            anchor: world_from_robot * sim.mounts.anchors[i],
-                            tag,
-                        };
-                        sim.channel
-                            .exchange(&room, i, &poses, self.t, &mut self.devices, &mut self.rng)
-                            .range_m
-                    })
-                    .collect();
-                RangeFrame::new(self.t, ranges)
-            })
-            .collect();
-        let in_robot_tag = world_from_robot.inverse() * Point3::from(tag.translation.vector);
-        Ok((frames, in_robot_tag))
-    }
-
-    /// `samples` frames with the tag held still at `in_robot` (robot frame, its own height), its
-    /// antenna facing the robot's centre.
-    fn hold(
-        &mut self,
-        sim: &mut Simulation,
-        in_robot: Vector2<f64>,
+        room: &World,
+        tag: Isometry3<f64>,
         samples: usize,
     ) -> Vec<RangeFrame> {
-        let world_from_robot = self.room.world_from_robot();
+        let world_from_robot = room.world_from_robot();
         let anchors = sim.mounts.anchors.len();
         let slot = sim.scenario.config.ranging.slot_s(anchors);
-        let bearing = in_robot.y.atan2(in_robot.x);
-        let tag = world_from_robot
-            * Isometry3::from_parts(
-                Translation3::new(in_robot.x, in_robot.y, sim.mounts.tag.translation.z),
-                UnitQuaternion::from_axis_angle(&Vector3::z_axis(), bearing + PI),
-            );
         (0..samples)
             .map(|_| {
                 let ranges = (0..anchors)
@@ -105,20 +54,37 @@ impl CalibrationBench {
                             tag,
                         };
                         sim.channel
-                            .exchange(
-                                &self.room,
-                                i,
-                                &poses,
-                                self.t,
-                                &mut self.devices,
-                                &mut self.rng,
-                            )
+                            .exchange(room, i, &poses, self.t, &mut self.devices, &mut self.rng)
                             .range_m
                     })
                     .collect();
                 RangeFrame::new(self.t, ranges)
             })
             .collect()
+    }
+
+    /// `samples` frames with the person standing at `in_robot` (robot frame), facing away from the
+    /// robot's centre and wearing the tag as in the run, in a room of their own (robot and person
+    /// only), the robot at `world_from_robot`; and the tag's position in the robot frame.
+    fn stand(
+        &mut self,
+        sim: &mut Simulation,
+        world_from_robot: Isometry3<f64>,
+        in_robot: Vector2<f64>,
+        samples: usize,
+    ) -> Result<(Vec<RangeFrame>, Point3<f64>), RunError> {
+        let mut scenario = sim.scenario.clone();
+        let at = world_from_robot * Point3::new(in_robot.x, in_robot.y, 0.0);
+        let heading = in_robot.y.atan2(in_robot.x) + world_from_robot.rotation.euler_angles().2;
+        scenario.config.person.path = PathConfig::Static {
+            position: [at.x, at.y],
+            heading_deg: heading.to_degrees(),
+        };
+        let room = World::build_with(&scenario, Contents::RobotAndPerson)?;
+        let tag = room.world_from_person() * sim.mounts.tag;
+        let frames = self.frames(sim, &room, tag, samples);
+        let in_robot_tag = world_from_robot.inverse() * Point3::from(tag.translation.vector);
+        Ok((frames, in_robot_tag))
     }
 }
 
@@ -131,13 +97,21 @@ impl Simulation {
         seed: u64,
     ) -> Result<Calibration, RunError> {
         let cal = self.scenario.config.calibration.clone();
-        let mut bench = CalibrationBench::new(self, seed, streams::CALIBRATION)?;
+        let mut bench = CalibrationBench::new(self, seed, streams::CALIBRATION);
+        let room = World::build_with(&self.scenario, Contents::RobotOnly)?;
+        let world_from_robot = room.world_from_robot();
         let mut ls = LeastSquares::planar(layout.clone(), self.tag_height)?;
         let mut points = Vec::new();
         for deg in &cal.directions_deg {
             let bearing = deg.to_radians();
             let in_robot = Vector2::new(bearing.cos(), bearing.sin()) * cal.distance_m;
-            let frames = bench.hold(self, in_robot, cal.samples);
+            // The tag antenna facing the robot's centre, at its own height.
+            let tag = world_from_robot
+                * Isometry3::from_parts(
+                    Translation3::new(in_robot.x, in_robot.y, self.mounts.tag.translation.z),
+                    UnitQuaternion::from_axis_angle(&Vector3::z_axis(), bearing + PI),
+                );
+            let frames = bench.frames(self, &room, tag, cal.samples);
             points.push(CalibrationPoint::collect(&mut ls, in_robot, &frames)?);
         }
         Ok(Calibration::from_points(points)?)
@@ -150,10 +124,12 @@ impl Simulation {
         seed: u64,
     ) -> Result<RangeCalibration, RunError> {
         let walk = self.scenario.config.calibration.ranges.clone();
-        let mut bench = CalibrationBench::new(self, seed, streams::RANGE_CALIBRATION)?;
+        let mut bench = CalibrationBench::new(self, seed, streams::RANGE_CALIBRATION);
+        // The robot where the run starts (the world is at time 0 while the run is being set up).
+        let robot = self.world.world_from_robot();
         let mut samples = Vec::new();
         for [x, y] in walk.points() {
-            let (frames, tag) = bench.stand(self, Vector2::new(x, y), walk.samples)?;
+            let (frames, tag) = bench.stand(self, robot, Vector2::new(x, y), walk.samples)?;
             for frame in frames {
                 for (anchor, r) in frame.ranges.iter().enumerate() {
                     if let Some(range) = *r {

@@ -29,12 +29,6 @@ impl std::fmt::Debug for NamedEstimator {
     }
 }
 
-/// The built-in estimators every run feeds when its world names none (with the extra row
-/// `proposed_rcal` when the run calibrates its ranges).
-pub fn default_specs(range_calibrated: bool) -> Vec<EstimatorSpec> {
-    registry::default_specs(range_calibrated)
-}
-
 /// Builds the causal estimators of `specs`; an offline one (a smoother) is refused, since a run
 /// estimates as it goes.
 pub fn build_causal(

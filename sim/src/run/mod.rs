@@ -15,7 +15,7 @@ use uwb_localize::{
 };
 
 pub use csv::MeasurementCsv;
-pub use estimators::{NamedEstimator, build_causal, default_specs, select_specs};
+pub use estimators::{NamedEstimator, build_causal, select_specs};
 pub use report::{ErrorSummary, FrameGroup, LinkSummary, RunReport};
 
 use crate::channel::{Channel, Devices, LinkClass, LinkOutcome, LinkPoses};

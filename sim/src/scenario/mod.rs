@@ -288,7 +288,7 @@ impl Scenario {
     pub fn estimator_specs(&self) -> Vec<uwb_localize::EstimatorSpec> {
         match &self.config.estimators {
             Some(entries) => estimators::specs_of(entries).unwrap_or_default(),
-            None => crate::run::default_specs(self.config.calibration.ranges.enabled),
+            None => uwb_localize::registry::default_specs(self.config.calibration.ranges.enabled),
         }
     }
 

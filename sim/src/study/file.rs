@@ -11,11 +11,13 @@ use serde::Deserialize;
 use super::apply::set_path;
 use super::outputs::STATS;
 use crate::rng::stream_rng;
-use crate::run::{default_specs, select_specs};
+use crate::run::select_specs;
+use crate::scenario::calibration::CalibrationConfig;
 use crate::scenario::estimators::{EstimatorEntry, specs_of};
 use crate::scenario::spans::line_col;
 use crate::scenario::{Scenario, ScenarioError};
 use uwb_localize::EstimatorSpec;
+use uwb_localize::registry;
 
 /// Why a study file was refused. One line, naming the file and place.
 #[derive(Debug, thiserror::Error)]
@@ -345,14 +347,21 @@ fn plan(
         None => world_duration
             .ok_or_else(|| at(&text, file, 0..0, "the world has no duration_s".into()))?,
     };
-    // The base world's own list is the default, and the place its named variants come from.
-    let world_specs = world_text
-        .parse::<toml::Table>()
-        .ok()
+    // The base world's own list is the default, and the place its named variants come from; without
+    // one, the built-in defaults for its `[calibration.ranges]`.
+    let world_table = world_text.parse::<toml::Table>().ok();
+    let range_calibrated = world_table
+        .as_ref()
+        .and_then(|t| t.get("calibration").cloned())
+        .and_then(|v| v.try_into::<CalibrationConfig>().ok())
+        .unwrap_or_default()
+        .ranges
+        .enabled;
+    let world_specs = world_table
         .and_then(|t| t.get("estimators").cloned())
         .and_then(|v| v.try_into::<Vec<EstimatorEntry>>().ok())
         .and_then(|entries| specs_of(&entries).ok())
-        .unwrap_or_else(|| default_specs(true));
+        .unwrap_or_else(|| registry::default_specs(range_calibrated));
     let estimator_specs = match &config.estimators {
         None => world_specs,
         Some(list) => {

@@ -49,15 +49,7 @@ struct Placement {
 }
 
 fn median(v: &mut [f64]) -> f64 {
-    v.sort_by(f64::total_cmp);
-    let n = v.len();
-    if n == 0 {
-        f64::NAN
-    } else if n % 2 == 1 {
-        v[n / 2]
-    } else {
-        (v[n / 2 - 1] + v[n / 2]) / 2.0
-    }
+    uwb_localize::math::median(v).unwrap_or(f64::NAN)
 }
 
 fn read_placements(dir: &Path) -> Result<Vec<Placement>, DataError> {

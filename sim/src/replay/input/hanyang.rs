@@ -371,13 +371,7 @@ mod tests {
     }
 
     fn median(mut v: Vec<f64>) -> f64 {
-        v.sort_by(f64::total_cmp);
-        let n = v.len();
-        if n % 2 == 1 {
-            v[n / 2]
-        } else {
-            0.5 * (v[n / 2 - 1] + v[n / 2])
-        }
+        uwb_localize::math::median(&mut v).unwrap_or(f64::NAN)
     }
 
     #[test]
