@@ -41,13 +41,13 @@ impl Stamp {
     }
 
     /// As message field `field`.
-    fn write(&self, p: &mut Proto<'_>, field: u8) {
+    pub(super) fn write(&self, p: &mut Proto<'_>, field: u8) {
         p.message(field, |p| p.encoded(&self.bytes[..self.len]));
     }
 }
 
 /// foxglove.Vector3 and foxglove.Point3 { x = 1, y = 2, z = 3 }.
-fn xyz(p: &mut Proto<'_>, field: u8, x: f64, y: f64, z: f64) {
+pub(super) fn xyz(p: &mut Proto<'_>, field: u8, x: f64, y: f64, z: f64) {
     p.message(field, |p| {
         p.double(1, x);
         p.double(2, y);
@@ -66,7 +66,7 @@ fn quaternion(p: &mut Proto<'_>, field: u8, q: &UnitQuaternion<f64>) {
 }
 
 /// foxglove.Pose { position = 1, orientation = 2 }.
-fn pose(p: &mut Proto<'_>, field: u8, iso: &Isometry3<f64>) {
+pub(super) fn pose(p: &mut Proto<'_>, field: u8, iso: &Isometry3<f64>) {
     p.message(field, |p| {
         let v = &iso.translation.vector;
         xyz(p, 1, v.x, v.y, v.z);
@@ -75,7 +75,7 @@ fn pose(p: &mut Proto<'_>, field: u8, iso: &Isometry3<f64>) {
 }
 
 /// foxglove.Color { r = 1, g = 2, b = 3, a = 4 }.
-fn color(p: &mut Proto<'_>, field: u8, c: &fg::Color) {
+pub(super) fn color(p: &mut Proto<'_>, field: u8, c: &fg::Color) {
     p.message(field, |p| {
         p.double(1, c.r);
         p.double(2, c.g);

@@ -14,6 +14,7 @@ pub mod read;
 mod scene;
 mod sink;
 pub mod topics;
+pub(crate) mod uncertainty;
 mod wire;
 
 use std::path::{Path, PathBuf};
@@ -27,6 +28,7 @@ use crate::run::{Observer, RunProgress, Simulation, UpdateResult};
 use crate::world::{ObjectKind, World};
 use encode::{MethodOrder, Poses, Stamp, UpdateEncoder, errors_json, pose_in_frame, ranges_json};
 use topics::frames;
+use uncertainty::UncertaintyEncoder;
 
 pub use sink::{McapSink, partial_path};
 
@@ -86,6 +88,7 @@ struct Channels {
     tf: u16,
     scene_dynamic: u16,
     scene_links: u16,
+    scene_uncertainty: u16,
     truth: u16,
     ranges: u16,
     errors: u16,
@@ -109,6 +112,7 @@ pub struct Recorder {
     pedestrian_poses: Vec<(usize, Isometry3<f64>)>,
     /// `/metrics/error`'s order of the estimators.
     methods: MethodOrder,
+    uncertainty: UncertaintyEncoder,
     last_t: f64,
     error: Option<RecordError>,
 }
@@ -134,6 +138,8 @@ impl Recorder {
         let scene_static = sink.protobuf_channel::<fg::SceneUpdate>(topics::SCENE_STATIC)?;
         let scene_dynamic = sink.protobuf_channel::<fg::SceneUpdate>(topics::SCENE_DYNAMIC)?;
         let scene_links = sink.protobuf_channel::<fg::SceneUpdate>(topics::SCENE_LINKS)?;
+        let scene_uncertainty =
+            sink.protobuf_channel::<fg::SceneUpdate>(topics::SCENE_UNCERTAINTY)?;
         let truth = sink.protobuf_channel::<fg::PoseInFrame>(topics::TRUTH_TAG)?;
         let methods = sim.method_names();
         let estimates = methods
@@ -234,6 +240,7 @@ impl Recorder {
                 tf,
                 scene_dynamic,
                 scene_links,
+                scene_uncertainty,
                 truth,
                 ranges,
                 errors,
@@ -247,6 +254,7 @@ impl Recorder {
             pedestrians,
             pedestrian_poses: Vec::new(),
             methods: MethodOrder::new(&methods),
+            uncertainty: UncertaintyEncoder::new(&methods),
             last_t: 0.0,
             error: None,
         })
@@ -279,6 +287,12 @@ impl Recorder {
         // Scene: what moves (frame-locked, so the same bytes but for the stamps), and the links.
         sink.write_with(c.scene_dynamic, t, |b| encoder.scene_dynamic(b, stamp))?;
         sink.write_with(c.scene_links, t, |b| encoder.scene_links(b, stamp, links))?;
+        let ellipses = &mut self.uncertainty;
+        if ellipses.has_news(&u.covariances) {
+            sink.write_with(c.scene_uncertainty, t, |b| {
+                ellipses.encode(b, stamp, &u.estimates, &u.covariances);
+            })?;
+        }
         // Truth and estimates, in base_link.
         sink.write_with(c.truth, t, |b| {
             pose_in_frame(b, stamp, frames::BASE_LINK, &u.truth_in_robot)

@@ -20,6 +20,8 @@ pub const SCENE_STATIC: &str = "/scene/static";
 pub const SCENE_DYNAMIC: &str = "/scene/dynamic";
 /// foxglove.SceneUpdate, every update: one line per anchor→tag link, coloured by class.
 pub const SCENE_LINKS: &str = "/scene/links";
+/// foxglove.SceneUpdate in base_link, every update with a covariance: each estimate's 95 % ellipse.
+pub const SCENE_UNCERTAINTY: &str = "/scene/uncertainty";
 /// foxglove.PoseInFrame in base_link, every update: the true tag position.
 pub const TRUTH_TAG: &str = "/truth/tag";
 /// JSON, every update: each anchor's range, truth, class and error split.

@@ -15,7 +15,8 @@ use nalgebra::Point3;
 use uwb_localize::range_calibration::FitOptions;
 use uwb_localize::registry::{self, Built, EstimatorSpec, Setup};
 use uwb_localize::{
-    AnchorLayout, Calibration, LocalizeError, Odometry, RangeCalibration, RangeFrame, RangeSample,
+    AnchorLayout, Calibration, Estimate, LocalizeError, Odometry, RangeCalibration, RangeFrame,
+    RangeSample,
 };
 
 pub use log_report::LogReport;
@@ -107,7 +108,7 @@ fn estimate_all(
     frames: &[RangeFrame],
     odometry: &[Option<Odometry>],
     source: &str,
-) -> Result<Vec<Vec<Option<Point3<f64>>>>, ReplayError> {
+) -> Result<Vec<Vec<Option<Estimate>>>, ReplayError> {
     let fail = |e: LocalizeError| ReplayError::Localize(e, source.to_string());
     registry::check_specs(specs).map_err(fail)?;
     let mut out = vec![vec![None; specs.len()]; frames.len()];
@@ -118,13 +119,13 @@ fn estimate_all(
                     if let Some(Some(o)) = odometry.get(k) {
                         e.odometry(o).map_err(fail)?;
                     }
-                    out[k][m] = e.estimate(frame).ok().map(|est| est.position);
+                    out[k][m] = e.estimate(frame).ok();
                 }
             }
             Built::Offline(mut s) => {
                 let results = s.smooth(frames, odometry).map_err(fail)?;
                 for (k, r) in results.into_iter().enumerate() {
-                    out[k][m] = r.ok().map(|est| est.position);
+                    out[k][m] = r.ok();
                 }
             }
         }
@@ -169,13 +170,18 @@ pub fn replay_recorded(
         truth_in_robot: Point3::origin(),
         classes: Vec::new(),
         estimates: Vec::new(),
+        covariances: Vec::new(),
         odometry: None,
     };
     for (u, estimates) in run.updates.iter().zip(estimates) {
         for l in &u.links {
             report.add_link(l);
         }
-        update.estimates = estimates;
+        update.estimates = estimates.iter().map(|e| e.map(|e| e.position)).collect();
+        update.covariances = estimates
+            .iter()
+            .map(|e| e.and_then(|e| e.covariance))
+            .collect();
         update.t = u.t_s;
         update.truth_in_robot = u.truth_in_robot;
         update.classes = u.links.iter().map(|l| l.class).collect();
@@ -217,10 +223,15 @@ pub fn replay_log(
         truth_in_robot: Point3::origin(),
         classes: Vec::new(),
         estimates: Vec::new(),
+        covariances: Vec::new(),
         odometry: None,
     };
     for (f, estimates) in log.frames.iter().zip(estimates) {
-        update.estimates = estimates;
+        update.estimates = estimates.iter().map(|e| e.map(|e| e.position)).collect();
+        update.covariances = estimates
+            .iter()
+            .map(|e| e.and_then(|e| e.covariance))
+            .collect();
         update.t = f.t_s;
         update.truth_in_robot = f.truth_in_robot.unwrap_or_else(Point3::origin);
         report.add(&update.estimates, f.truth_in_robot);

@@ -8,6 +8,7 @@ use nalgebra::Point3;
 
 use crate::record::encode::{MethodOrder, Stamp, errors_json, pose_in_frame};
 use crate::record::topics::{self, frames};
+use crate::record::uncertainty::UncertaintyEncoder;
 use crate::record::{McapSink, RecordError, RecordingSummary, group_of};
 use crate::run::UpdateResult;
 
@@ -18,6 +19,8 @@ pub struct ReplayRecorder {
     /// `/metrics/error`'s order of the methods.
     methods: MethodOrder,
     estimates: Vec<u16>,
+    uncertainty: u16,
+    ellipses: UncertaintyEncoder,
     truth: u16,
     errors: u16,
 }
@@ -37,6 +40,7 @@ impl ReplayRecorder {
             .map(|m| sink.protobuf_channel::<fg::PoseInFrame>(&topics::estimate(m)))
             .collect::<Result<Vec<_>, _>>()?;
         let truth = sink.protobuf_channel::<fg::PoseInFrame>(topics::TRUTH_TAG)?;
+        let uncertainty = sink.protobuf_channel::<fg::SceneUpdate>(topics::SCENE_UNCERTAINTY)?;
         let errors = sink.json_channel(
             topics::ERRORS,
             "uwbsim.Errors",
@@ -55,8 +59,10 @@ impl ReplayRecorder {
         )?;
         Ok(Self {
             sink,
+            ellipses: UncertaintyEncoder::new(&methods),
             methods: MethodOrder::new(&methods),
             estimates,
+            uncertainty,
             truth,
             errors,
         })
@@ -76,6 +82,12 @@ impl ReplayRecorder {
                     pose_in_frame(b, stamp, frames::BASE_LINK, p)
                 })?;
             }
+        }
+        if self.ellipses.has_news(&u.covariances) {
+            let ellipses = &mut self.ellipses;
+            self.sink.write_with(self.uncertainty, t, |b| {
+                ellipses.encode(b, stamp, &u.estimates, &u.covariances);
+            })?;
         }
         let Some(truth) = truth else {
             return Ok(());

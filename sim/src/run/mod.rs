@@ -6,7 +6,7 @@ mod csv;
 mod estimators;
 pub mod report;
 
-use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, Matrix2, Point3, Translation3, UnitQuaternion, Vector3};
 use rand::Rng;
 use rand_distr::{Distribution, StandardNormal};
 use uwb_localize::registry::{EstimatorSpec, Setup};
@@ -63,6 +63,8 @@ pub struct UpdateResult {
     pub classes: Vec<LinkClass>,
     /// Each estimator's estimate in the robot frame (None when it had too few ranges).
     pub estimates: Vec<Option<Point3<f64>>>,
+    /// Each estimate's horizontal covariance, m² (None from estimators that give none).
+    pub covariances: Vec<Option<Matrix2<f64>>>,
     /// The robot's measured motion since the previous update, as the estimators were given it.
     pub odometry: Option<Odometry>,
 }
@@ -269,6 +271,7 @@ impl Simulation {
             truth_in_robot: Point3::origin(),
             classes: vec![LinkClass::Lost; anchors],
             estimates: vec![None; self.estimators.len()],
+            covariances: vec![None; self.estimators.len()],
             odometry: None,
         };
         frame.times = vec![0.0; anchors];
@@ -317,12 +320,19 @@ impl Simulation {
             let truth_in_robot = robot_from_world * Point3::from(tag_world.translation.vector);
             let odometry = self.odometry(odometry_from, frame.t);
             odometry_from = (frame.t, self.world.world_from_robot());
-            for (slot, e) in update.estimates.iter_mut().zip(&mut self.estimators) {
+            for ((slot, covariance), e) in update
+                .estimates
+                .iter_mut()
+                .zip(&mut update.covariances)
+                .zip(&mut self.estimators)
+            {
                 if let Some(o) = &odometry {
                     // A valid increment (t1 > t0, finite) is never refused.
                     let _ = e.estimator.odometry(o);
                 }
-                *slot = e.estimator.estimate(&frame).ok().map(|est| est.position);
+                let estimate = e.estimator.estimate(&frame).ok();
+                *slot = estimate.map(|est| est.position);
+                *covariance = estimate.and_then(|est| est.covariance);
             }
             update.t = frame.t;
             update.truth_in_robot = truth_in_robot;
