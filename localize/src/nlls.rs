@@ -100,6 +100,11 @@ fn linearise<const D: usize>(
     (cost, jtj, jte)
 }
 
+/// A step shorter than this ends the iteration, m: a nanometre is far below any range's resolution,
+/// and with noisy ranges (a non-zero residual) convergence near the minimum is only linear, so a
+/// tolerance relative to machine precision costs tens of iterations that move nothing.
+const STEP_TOLERANCE_M: Real = 1e-9;
+
 /// Levenberg–Marquardt from `start`; returns the minimiser and JᵀJ there.
 fn minimise<const D: usize>(
     terms: &[Term<D>],
@@ -120,7 +125,7 @@ fn minimise<const D: usize>(
             nu *= 2.0;
             continue;
         };
-        if step.norm() <= 1e-12 * (1.0 + p.norm()) {
+        if step.norm() <= STEP_TOLERANCE_M {
             break;
         }
         let candidate = p + step;
@@ -300,8 +305,8 @@ impl NonlinearLs {
         }
         let start = match start {
             Some(p) => SVector::<Real, 2>::new(p.x, p.y),
-            None => match self.linear.estimate(frame) {
-                Ok(e) => SVector::<Real, 2>::new(e.position.x, e.position.y),
+            None => match self.linear.planar_fix(frame) {
+                Ok(fix) => SVector::<Real, 2>::new(fix.position.x, fix.position.y),
                 Err(_) => ring_start(terms),
             },
         };
