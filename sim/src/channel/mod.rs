@@ -20,6 +20,8 @@ mod index_hasher;
 pub mod link_budget;
 mod links;
 pub mod materials;
+mod outcome;
 pub mod twr;
 
-pub use links::{Channel, Devices, ErrorComponents, LinkClass, LinkOutcome, LinkPoses};
+pub use links::{Channel, Devices, LinkPoses};
+pub use outcome::{ErrorComponents, LinkClass, LinkOutcome};
