@@ -1,8 +1,10 @@
-//! `/scene/uncertainty`: each estimate's horizontal covariance as its 95 % ellipse, a closed line in
-//! base_link at the estimate's height, coloured like the estimator in the shipped layout.
+//! `/scene/uncertainty`: each estimate's horizontal covariance as its 95 % ellipse, drawn as RViz
+//! draws a covariance: a flat translucent ellipsoid in base_link at the estimate's height, its axes
+//! those of the covariance, coloured like the estimator in the shipped layout. One sphere primitive
+//! per estimate keeps the topic to about a hundred bytes per estimator and update.
 
 use foxglove::messages as fg;
-use nalgebra::{Isometry3, Matrix2, Point3};
+use nalgebra::{Isometry3, Matrix2, Point3, Translation3, UnitQuaternion, Vector3};
 
 use super::encode::{Stamp, color, pose, xyz};
 use super::topics::frames;
@@ -10,10 +12,10 @@ use super::wire::Proto;
 
 /// The ellipse holds 95 % of a 2-D Gaussian: √χ²₂(0.95) = √(−2 ln 0.05) standard deviations.
 pub const SIGMAS_95: f64 = 2.447_746_830_680_816;
-/// Points of an outline.
-const POINTS: usize = 48;
-/// Line width, m.
-const THICKNESS_M: f64 = 0.015;
+/// Thickness of the flat ellipsoid, m.
+const THICKNESS_M: f64 = 0.01;
+/// Opacity: the ellipse must not hide the estimate's arrow or the truth beneath it.
+const ALPHA: f64 = 0.35;
 
 /// The estimators' colours, in list order (the shipped layout's `/estimate/<name>` colours for the
 /// default list; then again from the start).
@@ -31,21 +33,39 @@ const PALETTE: [(f64, f64, f64); 8] = [
 /// The colour of the `i`-th estimator.
 pub fn color_of(i: usize) -> fg::Color {
     let (r, g, b) = PALETTE[i % PALETTE.len()];
-    fg::Color { r, g, b, a: 1.0 }
+    fg::Color { r, g, b, a: ALPHA }
 }
 
-/// The outline of the 95 % ellipse of `covariance` around `centre`: centre + k L (cos φ, sin φ) with
-/// L Lᵀ = covariance (Cholesky); `None` for a covariance that is not positive definite or finite.
-pub fn outline(centre: &Point3<f64>, covariance: &Matrix2<f64>) -> Option<[Point3<f64>; POINTS]> {
-    let l = covariance.cholesky()?.l();
-    if !l.iter().all(|v| v.is_finite()) {
+/// The 95 % ellipse of `covariance` around `centre`: its pose (centre, turned about z to the major
+/// axis) and its full axis lengths 2 k √λ for the covariance's eigenvalues λ (closed form of the
+/// symmetric 2 × 2 eigenproblem); `None` for a covariance that is not positive definite or finite.
+pub fn ellipse(
+    centre: &Point3<f64>,
+    covariance: &Matrix2<f64>,
+) -> Option<(Isometry3<f64>, [f64; 2])> {
+    let (a, b, c) = (
+        covariance[(0, 0)],
+        0.5 * (covariance[(0, 1)] + covariance[(1, 0)]),
+        covariance[(1, 1)],
+    );
+    let mean = 0.5 * (a + c);
+    let spread = (0.25 * (a - c) * (a - c) + b * b).sqrt();
+    let (major, minor) = (mean + spread, mean - spread);
+    if !(minor > 0.0 && major.is_finite() && centre.coords.iter().all(|v| v.is_finite())) {
         return None;
     }
-    Some(std::array::from_fn(|k| {
-        let phi = std::f64::consts::TAU * k as f64 / POINTS as f64;
-        let d = l * nalgebra::Vector2::new(phi.cos(), phi.sin()) * SIGMAS_95;
-        Point3::new(centre.x + d.x, centre.y + d.y, centre.z)
-    }))
+    let angle = 0.5 * (2.0 * b).atan2(a - c);
+    let at = Isometry3::from_parts(
+        Translation3::from(centre.coords),
+        UnitQuaternion::from_axis_angle(&Vector3::z_axis(), angle),
+    );
+    Some((
+        at,
+        [
+            2.0 * SIGMAS_95 * major.sqrt(),
+            2.0 * SIGMAS_95 * minor.sqrt(),
+        ],
+    ))
 }
 
 /// Encodes the ellipses of a run's estimators update by update; remembers which it showed, so an
@@ -77,8 +97,8 @@ impl UncertaintyEncoder {
     /// One update's foxglove.SceneUpdate { deletions = 1, entities = 2 }: a
     /// foxglove.SceneEntityDeletion { timestamp = 1, type = 2 (MATCHING_ID), id = 3 } for each ellipse
     /// shown before and not now, and an entity `uncertainty/<name>` { timestamp = 1, frame_id = 2,
-    /// id = 3, lines = 11 } per estimate with a usable covariance, its foxglove.LinePrimitive
-    /// { type = 1 (LINE_LOOP), pose = 2, thickness = 3, points = 5, color = 6 }.
+    /// id = 3, spheres = 9 } per estimate with a usable covariance, its foxglove.SpherePrimitive
+    /// { pose = 1, size = 2, color = 3 }.
     pub fn encode(
         &mut self,
         out: &mut Vec<u8>,
@@ -87,12 +107,12 @@ impl UncertaintyEncoder {
         covariances: &[Option<Matrix2<f64>>],
     ) {
         let p = &mut Proto(out);
-        let outlines: Vec<Option<[Point3<f64>; POINTS]>> = estimates
+        let ellipses: Vec<Option<(Isometry3<f64>, [f64; 2])>> = estimates
             .iter()
             .zip(covariances)
-            .map(|(e, c)| e.as_ref().zip(c.as_ref()).and_then(|(e, c)| outline(e, c)))
+            .map(|(e, c)| e.as_ref().zip(c.as_ref()).and_then(|(e, c)| ellipse(e, c)))
             .collect();
-        for ((id, shown), o) in self.ids.iter().zip(&self.shown).zip(&outlines) {
+        for ((id, shown), o) in self.ids.iter().zip(&self.shown).zip(&ellipses) {
             if *shown && o.is_none() {
                 p.message(1, |p| {
                     stamp.write(p, 1);
@@ -101,24 +121,22 @@ impl UncertaintyEncoder {
                 });
             }
         }
-        for (i, (id, o)) in self.ids.iter().zip(&outlines).enumerate() {
-            let Some(points) = o else { continue };
+        for (i, (id, o)) in self.ids.iter().zip(&ellipses).enumerate() {
+            let Some((at, [major, minor])) = o else {
+                continue;
+            };
             p.message(2, |p| {
                 stamp.write(p, 1);
                 p.string(2, frames::BASE_LINK);
                 p.string(3, id);
-                p.message(11, |p| {
-                    p.enumeration(1, fg::line_primitive::Type::LineLoop as u32);
-                    pose(p, 2, &Isometry3::identity());
-                    p.double(3, THICKNESS_M);
-                    for q in points {
-                        xyz(p, 5, q.x, q.y, q.z);
-                    }
-                    color(p, 6, &color_of(i));
+                p.message(9, |p| {
+                    pose(p, 1, at);
+                    xyz(p, 2, *major, *minor, THICKNESS_M);
+                    color(p, 3, &color_of(i));
                 });
             });
         }
-        for (shown, o) in self.shown.iter_mut().zip(&outlines) {
+        for (shown, o) in self.shown.iter_mut().zip(&ellipses) {
             *shown = o.is_some();
         }
     }
@@ -131,25 +149,28 @@ mod tests {
     use prost::Message;
 
     #[test]
-    fn the_outline_is_the_95_percent_contour() {
-        // A covariance with SDs 0.3 m and 0.1 m, turned by 30°: every outline point has Mahalanobis
-        // distance √χ²₂(0.95), and the extreme along the major axis is 2.448 × 0.3 m from the centre.
+    fn the_ellipse_is_the_95_percent_contour() {
+        // SDs 0.3 m and 0.1 m, the major axis turned to 30°: full axes 2 × 2.448 × (0.3, 0.1) m, and
+        // the ends of both axes at Mahalanobis distance √χ²₂(0.95) = √5.991.
         let (s, c) = (30f64.to_radians().sin(), 30f64.to_radians().cos());
         let r = Matrix2::new(c, -s, s, c);
         let cov = r * Matrix2::new(0.09, 0.0, 0.0, 0.01) * r.transpose();
         let centre = Point3::new(2.0, -1.0, 0.6);
-        let points = outline(&centre, &cov).unwrap();
+        let (at, [major, minor]) = ellipse(&centre, &cov).unwrap();
+        assert!((major - 2.0 * 2.447_746_830_680_816 * 0.3).abs() < 1e-12);
+        assert!((minor - 2.0 * 2.447_746_830_680_816 * 0.1).abs() < 1e-12);
+        assert!((at.rotation.euler_angles().2 - 30f64.to_radians()).abs() < 1e-12);
+        assert_eq!(at.translation.vector, centre.coords);
         let inv = cov.try_inverse().unwrap();
-        let mut reach: f64 = 0.0;
-        for q in &points {
-            let d = nalgebra::Vector2::new(q.x - centre.x, q.y - centre.y);
-            assert!(((d.transpose() * inv * d)[0] - 5.991_464_547).abs() < 1e-6);
-            assert_eq!(q.z, centre.z);
-            reach = reach.max(d.norm());
+        for end in [
+            at * Point3::new(major / 2.0, 0.0, 0.0),
+            at * Point3::new(0.0, minor / 2.0, 0.0),
+        ] {
+            let d = nalgebra::Vector2::new(end.x - centre.x, end.y - centre.y);
+            assert!(((d.transpose() * inv * d)[0] - 5.991_464_547_107_979).abs() < 1e-9);
         }
-        assert!((reach - SIGMAS_95 * 0.3).abs() < 0.01, "{reach}");
-        assert!(outline(&centre, &Matrix2::new(1.0, 2.0, 2.0, 1.0)).is_none());
-        assert!(outline(&centre, &Matrix2::new(f64::NAN, 0.0, 0.0, 1.0)).is_none());
+        assert!(ellipse(&centre, &Matrix2::new(1.0, 2.0, 2.0, 1.0)).is_none());
+        assert!(ellipse(&centre, &Matrix2::new(f64::NAN, 0.0, 0.0, 1.0)).is_none());
     }
 
     #[test]
@@ -166,25 +187,23 @@ mod tests {
             None,
             Some(Matrix2::new(0.01, 0.0, 0.0, 0.01)),
         ];
-        let entity = |i: usize, t: f64, c: &Matrix2<f64>| fg::SceneEntity {
-            timestamp: Some(timestamp(t)),
-            frame_id: frames::BASE_LINK.into(),
-            id: format!("uncertainty/{}", methods[i]),
-            lines: vec![fg::LinePrimitive {
-                r#type: fg::line_primitive::Type::LineLoop as i32,
-                pose: Some(fg_pose(&Isometry3::identity())),
-                thickness: THICKNESS_M,
-                scale_invariant: false,
-                points: outline(&estimates[i].unwrap(), c)
-                    .unwrap()
-                    .iter()
-                    .map(crate::record::convert::point)
-                    .collect(),
-                color: Some(color_of(i)),
-                colors: Vec::new(),
-                indices: Vec::new(),
-            }],
-            ..Default::default()
+        let entity = |i: usize, t: f64, c: &Matrix2<f64>| {
+            let (at, [major, minor]) = ellipse(&estimates[i].unwrap(), c).unwrap();
+            fg::SceneEntity {
+                timestamp: Some(timestamp(t)),
+                frame_id: frames::BASE_LINK.into(),
+                id: format!("uncertainty/{}", methods[i]),
+                spheres: vec![fg::SpherePrimitive {
+                    pose: Some(fg_pose(&at)),
+                    size: Some(fg::Vector3 {
+                        x: major,
+                        y: minor,
+                        z: THICKNESS_M,
+                    }),
+                    color: Some(color_of(i)),
+                }],
+                ..Default::default()
+            }
         };
         let mut ours = Vec::new();
         assert!(encoder.has_news(&first));
