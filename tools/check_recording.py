@@ -89,6 +89,7 @@ EXPECTED_SCHEMAS = [
     ("/estimate/*", "protobuf", "foxglove.PoseInFrame", "protobuf"),
     ("/truth/*", "protobuf", "foxglove.PoseInFrame", "protobuf"),
     ("/uwb/ranges", "jsonschema", None, "json"),
+    ("/uwb/cir", "jsonschema", None, "json"),
     ("/metrics/error", "jsonschema", None, "json"),
     ("/robot/odometry", "jsonschema", None, "json"),
     ("/follow/setpoint", "protobuf", "foxglove.PoseInFrame", "protobuf"),
@@ -97,9 +98,10 @@ EXPECTED_SCHEMAS = [
     ("/follow/metrics", "jsonschema", None, "json"),
 ]
 
-# Topics a recording has only in some runs (a following robot's): the layout may name them, and a
+# Topics a recording has only in some runs (a following robot's, a run with --cir): the layout may
+# name them, and a
 # recording without them shows those panels empty.
-OPTIONAL_LAYOUT_TOPICS = ("/follow/",)
+OPTIONAL_LAYOUT_TOPICS = ("/follow/", "/uwb/cir")
 
 # One message per simulation update on each of these.
 PER_UPDATE_TOPICS = ["/tf", "/scene/dynamic", "/scene/links", "/truth/tag", "/uwb/ranges",

@@ -140,6 +140,43 @@ for world in "${worlds[@]}"; do
         "$check_status" "$check_time" "$doctor_status" "$doctor_time")")
 done
 
+# ---- the CIR ----------------------------------------------------------------------------------
+# A run with --cir: its recording carries /uwb/cir (checked with the rest), and the CIR CSV has its
+# documented header and one row of 288 taps per received exchange.
+say ""
+say "== cir (worlds/office.toml --cir, ${DURATION}s)"
+t=$(now)
+cir_status="ok"
+if "$UWBSIM" run worlds/office.toml --duration "$DURATION" --cir "$outdir/cir.csv" \
+    --out "$outdir/cir.mcap" >"$outdir/cir.run.log" 2>&1 &&
+    "$PY" tools/check_recording.py --layout foxglove/uwbsim-layout.json "${check_args[@]}" \
+        "$outdir/cir.mcap" >"$outdir/cir.check.log" 2>&1 &&
+    "$PY" - "$outdir/cir.csv" "$outdir/cir.mcap" >>"$outdir/cir.check.log" 2>&1 <<'PY'
+import csv, sys
+from mcap.reader import make_reader
+rows = list(csv.DictReader(open(sys.argv[1])))
+assert rows, "no rows"
+taps = [k for k in rows[0] if k.startswith("CIR") and k[3:].isdigit()]
+assert len(taps) == 288, len(taps)
+for r in rows:
+    assert 713 <= float(r["FP_IDX"]) < 1001, r["FP_IDX"]
+    assert float(r["rx_dbm"]) >= float(r["fp_dbm"]) - 0.5, (r["rx_dbm"], r["fp_dbm"])
+with open(sys.argv[2], "rb") as f:
+    n = sum(1 for _ in make_reader(f).iter_messages(topics=["/uwb/cir"]))
+assert n > 0, "no /uwb/cir messages"
+print(f"cir: {len(rows)} CSV rows of {len(taps)} taps, {n} /uwb/cir messages")
+PY
+then
+    :
+else
+    cir_status="FAIL"
+    failed=$((failed + 1))
+fi
+say "   cir     $cir_status  $(elapsed "$t")  $(tail -n 1 "$outdir/cir.check.log" 2>/dev/null)"
+if [[ $cir_status != ok ]]; then
+    tail -n 20 "$outdir/cir.run.log" "$outdir/cir.check.log" 2>/dev/null | sed 's/^/     | /'
+fi
+
 # ---- live -------------------------------------------------------------------------------------
 live_status="skip"
 if "$UWBSIM" run --help 2>/dev/null | grep -q -- '--live'; then

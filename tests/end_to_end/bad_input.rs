@@ -63,6 +63,15 @@ fn wrong_types_and_ranges() {
     );
     let e = error(&format!("{GOOD}[ranging]\nupdate_rate_hz = 0\n"));
     assert!(e.contains("ranging.update_rate_hz"), "{e}");
+    let e = error(&format!("{GOOD}[channel.cir]\nrxpacc = 0\n"));
+    assert!(e.contains("channel.cir") && e.contains("rxpacc"), "{e}");
+    let e = error(&format!("{GOOD}[channel.cir]\nenvironment = \"moon\"\n"));
+    assert!(e.contains("bad.toml:4:") && e.contains("moon"), "{e}");
+    let e = error(&format!("{GOOD}[channel.cir]\nntmm = 13\n"));
+    assert!(
+        e.contains("bad.toml:4:") && e.contains("unknown field `ntmm`"),
+        "{e}"
+    );
 }
 
 /// A following robot's section: an unknown estimator, a negative distance or a rate of zero name the

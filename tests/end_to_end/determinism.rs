@@ -74,3 +74,56 @@ fn csv_rows_add_up() {
         assert!((error - sum).abs() < 1e-6, "{line}");
     }
 }
+
+/// `--cir` writes the documented CIR CSV, the same bytes for the same seed, one row per received
+/// exchange.
+#[test]
+fn the_cir_csv_is_deterministic() {
+    let dir = temp_dir("cir-csv");
+    let world = repo().join("worlds/office.toml");
+    let run = |name: &str| {
+        let path = dir.join(name);
+        uwbsim(&[
+            "run",
+            world.to_str().unwrap(),
+            "--duration",
+            "3",
+            "--cir",
+            path.to_str().unwrap(),
+            "--csv",
+            dir.join(format!("{name}.ranges.csv")).to_str().unwrap(),
+            "--no-record",
+        ])
+        .unwrap();
+        std::fs::read_to_string(&path).unwrap()
+    };
+    let (a, b) = (run("a.csv"), run("b.csv"));
+    assert_eq!(a, b);
+    let header: Vec<&str> = a.lines().next().unwrap().split(',').collect();
+    for c in [
+        "FP_IDX",
+        "FP_AMP1",
+        "FP_AMP2",
+        "FP_AMP3",
+        "STDEV_NOISE",
+        "CIR_PWR",
+        "RXPACC",
+    ] {
+        assert!(header.contains(&c), "{c}");
+    }
+    assert_eq!(
+        header
+            .iter()
+            .filter(|h| h.starts_with("CIR") && h[3..].parse::<u32>().is_ok())
+            .count(),
+        288
+    );
+    let ranges = std::fs::read_to_string(dir.join("a.csv.ranges.csv")).unwrap();
+    let received = ranges
+        .lines()
+        .skip(1)
+        .filter(|l| !l.contains(",lost,"))
+        .count();
+    assert_eq!(a.lines().count() - 1, received);
+    assert!(!dir.join("a.csv.partial").exists());
+}

@@ -497,3 +497,36 @@ fn body_blocked_links_show_the_gap_aps006_reads_as_nlos() {
         "body-blocked median gap {body} dB (LOS {los})"
     );
 }
+
+/// With the CIR on, the chip's RX − FP gap tells the link classes apart as Decawave's APS006 reads
+/// it: under 6 dB likely LOS, over 10 dB likely NLOS (office, seed 1, 30 s: medians per class).
+#[test]
+fn the_cir_levels_gap_follows_aps006() {
+    let dir = temp_dir("cir-gap");
+    let path = dir.join("cir.csv");
+    crate::uwbsim(&[
+        "run",
+        repo().join("worlds/office.toml").to_str().unwrap(),
+        "--duration",
+        "30",
+        "--cir",
+        path.to_str().unwrap(),
+        "--no-record",
+    ])
+    .unwrap();
+    let text = std::fs::read_to_string(&path).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |n: &str| header.iter().position(|h| *h == n).unwrap();
+    let (class, rx, fp) = (col("link_class"), col("rx_dbm"), col("fp_dbm"));
+    let mut gaps: std::collections::BTreeMap<String, Vec<f64>> = Default::default();
+    for l in lines {
+        let f: Vec<&str> = l.split(',').collect();
+        let gap = f[rx].parse::<f64>().unwrap() - f[fp].parse::<f64>().unwrap();
+        gaps.entry(f[class].to_string()).or_default().push(gap);
+    }
+    let mut median = |c: &str| uwb_localize::math::median(gaps.get_mut(c).unwrap()).unwrap();
+    let (los, body) = (median("los"), median("body_blocked"));
+    assert!(los < 6.0, "LOS median gap {los:.1} dB");
+    assert!(body > 10.0, "body-blocked median gap {body:.1} dB");
+}

@@ -3,6 +3,7 @@
 //! reflection; and what follows from the path before the clocks run (its power, the reported levels,
 //! the antennas' group delays, the level bias).
 
+use super::cir::{Accumulator, CirConfig, CirRecord};
 use super::components::PathDelays;
 use super::diffraction::EquivalentEdge;
 use super::fresnel;
@@ -61,6 +62,8 @@ pub(super) struct FirstPath {
     pub levels: SignalLevels,
     /// Materials crossed along the path, with their thicknesses.
     pub crossed: Vec<(MaterialId, f64)>,
+    /// The accumulator and its diagnostics, where the CIR is on.
+    pub cir: Option<CirRecord>,
 }
 
 /// Why no path was detected: the strongest candidate's power (−∞ if every path was opaque-blocked)
@@ -90,6 +93,9 @@ pub(super) struct FirstPathSearch {
     /// A leg's crossings, and those of them that count.
     leg_crossings: Vec<Crossing>,
     kept_crossings: Vec<Crossing>,
+    /// Where the CIR is on: every path found with its power, and the accumulator.
+    specular: Vec<(Candidate, f64)>,
+    accumulator: Accumulator,
 }
 
 /// What bounds the search for paths around edges: the longest path considered, the wavelength, and
@@ -171,13 +177,30 @@ impl FirstPathSearch {
             let g_tag = tag_antenna.gain_dbi(&(poses.tag.rotation.inverse() * c.at_tag));
             budget.received_power_dbm(c.length_m, g_anchor, g_tag, c.loss_db)
         };
-        let detected = |p: f64| !dropouts || budget.is_detected(p);
+        // With the CIR on, a path counts as detectable where the leading-edge detector could see it
+        // (the CIR decides below); else where the receiver's sensitivity is.
+        let cir = params.cir;
+        let path_threshold_dbm = cir.map(|c| c.single_path_threshold_dbm(self.accumulator.pulse()));
+        let detected = |p: f64| {
+            !dropouts
+                || match path_threshold_dbm {
+                    Some(t) => p >= t,
+                    None => budget.is_detected(p),
+                }
+        };
+        let mut specular = std::mem::take(&mut self.specular);
+        specular.clear();
         let wavelength_m = SPEED_OF_LIGHT / budget.channel.centre_frequency_hz();
 
         let mut best: Option<(Candidate, f64)> = direct.map(|c| {
             let p = candidate_power(&c);
             (c, p)
         });
+        if cir.is_some()
+            && let Some((c, p)) = &best
+        {
+            specular.push((c.clone(), *p));
+        }
         let direct_arrival = best.as_ref().map(|(c, p)| Arrival {
             length_m: c.mean_arrival_m(),
             power_dbm: *p,
@@ -201,6 +224,9 @@ impl FirstPathSearch {
                     length_m: c.mean_arrival_m(),
                     power_dbm: p,
                 });
+                if cir.is_some() {
+                    specular.push((c.clone(), p));
+                }
                 keep_better(&mut best, c, p, &detected);
             }
             self.diffracted = diffracted;
@@ -243,12 +269,14 @@ impl FirstPathSearch {
         }
 
         let Some((path, power_dbm)) = best else {
+            self.specular = specular;
             return Err(Lost {
                 power_dbm: f64::NEG_INFINITY,
                 crossed: self.opaque_crossed(world, a, tag),
             });
         };
         if !detected(power_dbm) {
+            self.specular = specular;
             return Err(Lost {
                 power_dbm,
                 crossed: path.crossed,
@@ -276,10 +304,14 @@ impl FirstPathSearch {
                         path_effects(world, params, r.legs[1], &r.near_tag, tag, None),
                     ) {
                         let c = reflected(r, first, second);
+                        let p = candidate_power(&c);
                         arrivals.push(Arrival {
                             length_m: c.mean_arrival_m(),
-                            power_dbm: candidate_power(&c),
+                            power_dbm: p,
                         });
+                        if cir.is_some() {
+                            specular.push((c, p));
+                        }
                     }
                     None
                 },
@@ -295,6 +327,51 @@ impl FirstPathSearch {
             levels::resolution_m(budget.channel.bandwidth_hz()),
         );
         self.arrivals = arrivals;
+
+        // Where the CIR is on, the first path is the one its leading edge belongs to, and the levels
+        // are the chip's.
+        let (path, power_dbm, levels, cir_record) = match cir {
+            None => {
+                self.specular = specular;
+                (path, power_dbm, levels, None)
+            }
+            Some(cfg) => {
+                let dir = (tag - a).normalize();
+                let unobstructed = Candidate {
+                    class: LinkClass::Los,
+                    length_m: (tag - a).norm(),
+                    penetration_m: 0.0,
+                    body_m: 0.0,
+                    detour_m: 0.0,
+                    loss_db: 0.0,
+                    at_anchor: dir,
+                    at_tag: -dir,
+                    crossed: Vec::new(),
+                };
+                let reference_dbm = candidate_power(&unobstructed);
+                let los = path.class == LinkClass::Los;
+                let found = self.first_path_in_cir(
+                    &cfg,
+                    params,
+                    &specular,
+                    unobstructed,
+                    reference_dbm,
+                    los,
+                    wavelength_m,
+                    rng,
+                );
+                self.specular = specular;
+                match found {
+                    Ok(found) => found,
+                    Err(()) => {
+                        return Err(Lost {
+                            power_dbm,
+                            crossed: path.crossed,
+                        });
+                    }
+                }
+            }
+        };
 
         // Antenna group delays towards the path at both ends, each in its own frame.
         let antenna_m = anchor_antenna
@@ -317,7 +394,77 @@ impl FirstPathSearch {
             power_dbm,
             levels,
             crossed: path.crossed,
+            cir: cir_record,
         })
+    }
+
+    /// The CIR of an exchange made of the paths `specular` (with their powers), the environment's
+    /// tail scaled to the unobstructed direct path's power `reference_dbm` (a line-of-sight tail where
+    /// `los`), and noise; the path its leading edge belongs to with its power, the chip's levels and
+    /// the record; `Err` when no edge reaches the threshold or the packet is too weak. An edge in the
+    /// diffuse tail, at no geometric path, is a path of the tail's: `unobstructed`'s direction, its
+    /// excess length where the edge's pulse peaks.
+    #[allow(clippy::too_many_arguments)]
+    fn first_path_in_cir(
+        &mut self,
+        cfg: &CirConfig,
+        params: &ChannelParams,
+        specular: &[(Candidate, f64)],
+        unobstructed: Candidate,
+        reference_dbm: f64,
+        los: bool,
+        wavelength_m: f64,
+        rng: &mut dyn RngCore,
+    ) -> Result<(Candidate, f64, SignalLevels, Option<CirRecord>), ()> {
+        let budget = &params.link_budget;
+        let acc = &mut self.accumulator;
+        acc.start(budget.channel.bandwidth_hz(), budget.prf, cfg.rxpacc);
+        let direct_m = unobstructed.length_m;
+        let at = |c: &Candidate| Accumulator::position(direct_m, c.arrival_m() - direct_m);
+        for (c, p) in specular {
+            // The carrier's phase over the path's electrical length.
+            let phase = -2.0 * std::f64::consts::PI * (c.arrival_m() / wavelength_m).fract();
+            acc.add_path(at(c), *p, phase);
+        }
+        let direct_at = Accumulator::position(direct_m, 0.0);
+        // Every path but the first-found direct one is multipath the tail's model already holds.
+        let traced_mw: f64 = specular
+            .iter()
+            .filter(|(c, _)| c.class == LinkClass::HardNlos || c.class == LinkClass::Diffracted)
+            .map(|(_, p)| 10f64.powf(p / 10.0))
+            .sum();
+        acc.add_tail(
+            &cfg.environment.tail(los),
+            direct_at,
+            reference_dbm,
+            traced_mw,
+            rng,
+        );
+        acc.add_noise(cfg.tap_noise_dbm(), rng);
+        let d = acc.diagnose(cfg, budget.prf).ok_or(())?;
+        if params.dropouts && !budget.is_detected(d.levels.rx_dbm) {
+            return Err(());
+        }
+        let taken = specular
+            .iter()
+            .filter(|(c, _)| Accumulator::is_edge_of(&d, at(c)))
+            .min_by(|x, y| x.0.arrival_m().total_cmp(&y.0.arrival_m()));
+        let (path, power) = match taken {
+            Some((c, p)) => (c.clone(), *p),
+            None => {
+                let excess_m = (Accumulator::peak_position(&d) - direct_at).max(0.0)
+                    * super::twr::SPEED_OF_LIGHT
+                    * super::cir::TAP_S;
+                let c = Candidate {
+                    class: LinkClass::HardNlos,
+                    length_m: direct_m + excess_m,
+                    ..unobstructed
+                };
+                (c, d.levels.fp_dbm)
+            }
+        };
+        let record = acc.record(d);
+        Ok((path, power, d.levels, Some(record)))
     }
 
     /// Materials of the opaque objects on the direct path `a → t` (for a lost link's record).

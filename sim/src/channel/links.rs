@@ -140,6 +140,7 @@ impl Channel {
             levels: None,
             crossed: lost.crossed,
             path_length_m: 0.0,
+            cir: None,
         };
         let key = self.still.key(anchor, world, poses);
         let first = match self.still.get(anchor, &key) {
@@ -168,6 +169,7 @@ impl Channel {
             power_dbm,
             levels,
             crossed,
+            cir,
         } = first;
 
         // Clocks advance by the time since each device's last exchange, then the exchange is simulated
@@ -218,6 +220,7 @@ impl Channel {
             levels: Some(levels),
             crossed,
             path_length_m: delays.length_m,
+            cir: cir.map(Box::new),
         }
     }
 

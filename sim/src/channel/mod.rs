@@ -17,6 +17,7 @@
 
 pub mod antenna;
 pub mod body;
+pub mod cir;
 mod components;
 pub mod diffraction;
 mod first_path;

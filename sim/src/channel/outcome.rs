@@ -174,4 +174,6 @@ pub struct LinkOutcome {
     pub crossed: Vec<(MaterialId, f64)>,
     /// Geometric length of the first path, m.
     pub path_length_m: f64,
+    /// The accumulator window and the chip's diagnostics, where the CIR is on.
+    pub cir: Option<Box<super::cir::CirRecord>>,
 }

@@ -10,7 +10,9 @@ use crate::channel::materials::MaterialTable;
 use crate::channel::{LinkOutcome, LinkPoses};
 use crate::follow::metrics::FollowingSummary;
 use crate::record::{Recorder, RecordingInfo};
-use crate::run::{MeasurementCsv, Observer, RunProgress, RunReport, Simulation, UpdateResult};
+use crate::run::{
+    CirCsv, MeasurementCsv, Observer, RunProgress, RunReport, Simulation, UpdateResult,
+};
 use crate::scenario::Scenario;
 use crate::world::World;
 
@@ -32,6 +34,11 @@ pub struct RunArgs {
     /// Write one row per exchange to this CSV file.
     #[arg(long)]
     pub csv: Option<PathBuf>,
+    /// Turn the channel impulse response on (the world's `[channel.cir]`, or its defaults) and write
+    /// one row per received exchange with the DW1000's diagnostics and the accumulator to this CSV
+    /// file (docs/cir-csv.md).
+    #[arg(long)]
+    pub cir: Option<PathBuf>,
     /// Write the summary as JSON to this file.
     #[arg(long)]
     pub summary_json: Option<PathBuf>,
@@ -73,7 +80,15 @@ pub(super) fn seed_and_duration(
 }
 
 pub(super) fn run(args: &RunArgs, out: &mut dyn Write) -> anyhow::Result<()> {
-    let scenario = load_world(args.world.as_deref())?;
+    let mut scenario = load_world(args.world.as_deref())?;
+    if args.cir.is_some() {
+        scenario
+            .config
+            .channel
+            .cir
+            .get_or_insert_with(Default::default)
+            .enabled = true;
+    }
     let (seed, duration) = seed_and_duration(&scenario, args.seed, args.duration)?;
     let specs = crate::run::select_specs(&scenario.estimator_specs(), &args.estimators)
         .map_err(|e| anyhow::anyhow!("--estimators: {e}"))?;
@@ -96,6 +111,12 @@ pub(super) fn run(args: &RunArgs, out: &mut dyn Write) -> anyhow::Result<()> {
         ),
         None => None,
     };
+    let cir = match &args.cir {
+        Some(path) => Some(
+            CirCsv::create(path).with_context(|| format!("{}: cannot create", path.display()))?,
+        ),
+        None => None,
+    };
     let record_to =
         if args.no_record {
             None
@@ -106,8 +127,11 @@ pub(super) fn run(args: &RunArgs, out: &mut dyn Write) -> anyhow::Result<()> {
         };
     let info = RecordingInfo {
         command_line: format!(
-            "uwbsim run {} --seed {seed} --duration {duration}{}",
+            "uwbsim run {} --seed {seed} --duration {duration}{}{}",
             scenario.file.display(),
+            args.cir
+                .as_ref()
+                .map_or(String::new(), |p| format!(" --cir {}", p.display())),
             if args.estimators.is_empty() {
                 String::new()
             } else {
@@ -134,6 +158,7 @@ pub(super) fn run(args: &RunArgs, out: &mut dyn Write) -> anyhow::Result<()> {
         cancel,
         report: RunReport::for_simulation(&sim),
         csv,
+        cir,
         csv_error: None,
         materials: scenario.materials.clone(),
         recorder,
@@ -142,21 +167,25 @@ pub(super) fn run(args: &RunArgs, out: &mut dyn Write) -> anyhow::Result<()> {
     let CliObserver {
         report,
         csv,
+        cir,
         csv_error,
         recorder,
         ..
     } = observer;
     if let Some(e) = csv_error {
-        return Err(e).context("writing the CSV");
+        return Err(e).context("writing the CSV files");
     }
     if let Some(r) = recorder.as_ref().and_then(Recorder::error) {
         anyhow::bail!("recording failed: {r}");
     }
     if !progress.completed() {
-        return Err(interrupted(progress, &sim, csv, recorder));
+        return Err(interrupted(progress, &sim, csv, cir, recorder));
     }
     if let Some(w) = csv {
         w.finish().context("finishing the CSV")?;
+    }
+    if let Some(w) = cir {
+        w.finish().context("finishing the CIR CSV")?;
     }
     let recording = match recorder {
         Some(r) => {
@@ -239,6 +268,7 @@ fn interrupted(
     progress: RunProgress,
     sim: &Simulation,
     csv: Option<MeasurementCsv>,
+    cir: Option<CirCsv>,
     recorder: Option<Recorder>,
 ) -> anyhow::Error {
     let period = 1.0 / sim.scenario().config.ranging.update_rate_hz;
@@ -247,6 +277,12 @@ fn interrupted(
         match w.abandon() {
             Ok(p) => kept.push(format!("{} (rows up to the interruption)", p.display())),
             Err(e) => kept.push(format!("CSV not closed: {e}")),
+        }
+    }
+    if let Some(w) = cir {
+        match w.abandon() {
+            Ok(p) => kept.push(format!("{} (rows up to the interruption)", p.display())),
+            Err(e) => kept.push(format!("CIR CSV not closed: {e}")),
         }
     }
     if let Some(r) = recorder.filter(Recorder::writes_file) {
@@ -277,6 +313,7 @@ struct CliObserver {
     cancel: crate::interrupt::CancelToken,
     report: RunReport,
     csv: Option<MeasurementCsv>,
+    cir: Option<CirCsv>,
     csv_error: Option<std::io::Error>,
     materials: MaterialTable,
     recorder: Option<Recorder>,
@@ -287,6 +324,11 @@ impl Observer for CliObserver {
         self.report.add_link(link);
         if let (Some(w), None) = (self.csv.as_mut(), self.csv_error.as_ref())
             && let Err(e) = w.write(link, &self.materials)
+        {
+            self.csv_error = Some(e);
+        }
+        if let (Some(w), None) = (self.cir.as_mut(), self.csv_error.as_ref())
+            && let Err(e) = w.write(link)
         {
             self.csv_error = Some(e);
         }

@@ -97,6 +97,22 @@ pub(super) fn run(args: &ValidateArgs, out: &mut dyn Write) -> anyhow::Result<()
     )?;
     writeln!(out)?;
     write!(out, "{}", crate::validate::kolakowski::markdown(&k))?;
+    writeln!(out)?;
+    let c = crate::validate::kolakowski_cir::compare(
+        &data,
+        crate::validate::kolakowski::FLAT,
+        args.seeds,
+    )?;
+    writeln!(
+        out,
+        "The same flat's channel impulse response (the flat's [channel.cir]) against the accumulator dumps"
+    )?;
+    writeln!(
+        out,
+        "of results/1.log (LOS), 6.log (NLOS) and 3.log (NDP NLOS), medians per exchange; fitted on 1.log: the dynamic-range floor"
+    )?;
+    writeln!(out)?;
+    write!(out, "{}", crate::validate::kolakowski_cir::markdown(&c))?;
     Ok(())
 }
 

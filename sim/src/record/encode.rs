@@ -751,6 +751,7 @@ mod tests {
             levels: None,
             crossed: Vec::new(),
             path_length_m: 1.0,
+            cir: None,
         };
         let mut s = String::new();
         link_label(&mut s, &link);

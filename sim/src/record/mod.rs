@@ -95,6 +95,8 @@ struct Channels {
     ranges: u16,
     errors: u16,
     odometry: u16,
+    /// `/uwb/cir`, where the CIR is on.
+    cir: Option<u16>,
     estimates: Vec<u16>,
     /// A following robot's topics.
     follow: Option<FollowChannels>,
@@ -179,6 +181,10 @@ impl Recorder {
             "uwbsim.Odometry",
             &topics::odometry_schema(),
         )?;
+        let cir = match sim.scenario().config.channel.cir.filter(|c| c.enabled) {
+            Some(_) => Some(sink.json_channel(topics::CIR, "uwbsim.Cir", &topics::cir_schema())?),
+            None => None,
+        };
         let follow = match sim.follower() {
             Some(_) => Some(FollowChannels {
                 setpoint: sink.protobuf_channel::<fg::PoseInFrame>(topics::FOLLOW_SETPOINT)?,
@@ -283,6 +289,7 @@ impl Recorder {
                 ranges,
                 errors,
                 odometry,
+                cir,
                 estimates,
                 follow,
             },
@@ -359,6 +366,39 @@ impl Recorder {
             };
             sink.write_with(c.odometry, t, |b| {
                 // A struct of five finite numbers always serializes.
+                let _ = serde_json::to_writer(&mut *b, &message);
+            })?;
+        }
+        if let Some(channel) = c.cir {
+            // One entry per anchor in order, so `anchors[i]` is anchor i (empty where it has no CIR).
+            let message = topics::CirMessage {
+                t_s: t,
+                anchors: (0..self.links.len())
+                    .map(|i| {
+                        let link = links.iter().map(|(l, _)| l).find(|l| l.anchor == i);
+                        let cir = link.and_then(|l| l.cir.as_deref());
+                        let d = cir.map(|c| c.diagnostics);
+                        topics::CirAnchorMessage {
+                            anchor: i,
+                            t_s: link.map_or(t, |l| l.t),
+                            class: link.map_or("none", |l| l.class.name()).to_string(),
+                            fp_index: d.map_or(0.0, |d| d.fp_index),
+                            fp_ampl: d.map_or([0.0; 3], |d| d.fp_ampl),
+                            cir_power: d.map_or(0.0, |d| d.cir_power),
+                            rxpacc: d.map_or(0, |d| d.rxpacc),
+                            std_noise: d.map_or(0.0, |d| d.std_noise),
+                            rx_dbm: d.map_or(0.0, |d| d.levels.rx_dbm),
+                            fp_dbm: d.map_or(0.0, |d| d.levels.fp_dbm),
+                            first_tap: crate::channel::cir::WINDOW_START,
+                            magnitude: cir.map_or(Vec::new(), |c| {
+                                c.taps.iter().map(|[re, im]| re.hypot(*im)).collect()
+                            }),
+                        }
+                    })
+                    .collect(),
+            };
+            sink.write_with(channel, t, |b| {
+                // Finite numbers and strings always serialize.
                 let _ = serde_json::to_writer(&mut *b, &message);
             })?;
         }

@@ -68,6 +68,89 @@ pub fn odometry_schema() -> serde_json::Value {
     })
 }
 
+/// JSON, every update of a run with the CIR on: each anchor's accumulator window and the chip's
+/// diagnostics.
+pub const CIR: &str = "/uwb/cir";
+
+/// One anchor's CIR in a `/uwb/cir` message.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CirAnchorMessage {
+    /// Anchor index.
+    pub anchor: usize,
+    /// Time of the exchange, s.
+    pub t_s: f64,
+    /// Link class.
+    pub class: String,
+    /// FP_INDEX, accumulator taps.
+    pub fp_index: f64,
+    /// FP_AMPL1..3.
+    pub fp_ampl: [f64; 3],
+    /// CIR_PWR.
+    pub cir_power: f64,
+    /// RXPACC.
+    pub rxpacc: u32,
+    /// STD_NOISE.
+    pub std_noise: f64,
+    /// RX and first-path levels, dBm.
+    pub rx_dbm: f64,
+    /// First-path level, dBm.
+    pub fp_dbm: f64,
+    /// Accumulator index of `magnitude[0]`.
+    pub first_tap: usize,
+    /// |h| per tap from `first_tap`.
+    pub magnitude: Vec<f32>,
+}
+
+/// One `/uwb/cir` message: the exchanges of one update that carry a CIR.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CirMessage {
+    /// The update's time, s.
+    pub t_s: f64,
+    /// One entry per anchor, in order; class "lost" or "none" (no exchange this update) and an empty
+    /// `magnitude` and zero diagnostics where there is no CIR.
+    pub anchors: Vec<CirAnchorMessage>,
+}
+
+/// The JSON Schema of [`CirMessage`].
+pub fn cir_schema() -> serde_json::Value {
+    let n = |d: &str| json!({ "type": "number", "description": d });
+    json!({
+        "$schema": "https://json-schema.org/draft/2020-12/schema",
+        "title": "uwbsim.Cir",
+        "description": "The DW1000 accumulator window and diagnostics of each anchor's exchange at one update.",
+        "type": "object",
+        "required": ["t_s", "anchors"],
+        "additionalProperties": false,
+        "properties": {
+            "t_s": n("the update's time, s"),
+            "anchors": {
+                "type": "array",
+                "items": {
+                    "type": "object",
+                    "required": ["anchor", "t_s", "class", "fp_index", "fp_ampl", "cir_power", "rxpacc", "std_noise", "rx_dbm", "fp_dbm", "first_tap", "magnitude"],
+                    "additionalProperties": false,
+                    "properties": {
+                        "anchor": { "type": "integer", "minimum": 0, "description": "anchor index" },
+                        "t_s": n("time of the exchange, s"),
+                        "class": { "type": "string", "description": "link class" },
+                        "fp_index": n("FP_INDEX, accumulator taps"),
+                        "fp_ampl": { "type": "array", "items": { "type": "number" }, "description": "FP_AMPL1..3" },
+                        "cir_power": n("CIR_PWR"),
+                        "rxpacc": { "type": "integer", "minimum": 0, "description": "RXPACC" },
+                        "std_noise": n("STD_NOISE"),
+                        "rx_dbm": n("RX level, dBm"),
+                        "fp_dbm": n("first-path level, dBm"),
+                        "first_tap": { "type": "integer", "minimum": 0, "description": "accumulator index of magnitude[0]" },
+                        "magnitude": { "type": "array", "items": { "type": "number" }, "description": "|h| per tap from first_tap" }
+                    }
+                }
+            }
+        }
+    })
+}
+
 /// foxglove.PoseInFrame in base_link, every update of a following robot: the set-point.
 pub const FOLLOW_SETPOINT: &str = "/follow/setpoint";
 /// foxglove.PoseInFrame in world, every update of a following robot: where it is (its trail).

@@ -210,6 +210,7 @@ pub fn read_recorded(path: &Path) -> Result<RecordedRun, RecordedError> {
                 levels,
                 crossed: Vec::new(),
                 path_length_m: a.path_length_m,
+                cir: None,
             });
         }
         updates.push(RecordedUpdate {

@@ -1,28 +1,24 @@
 //! `--csv`: one row per exchange, written to a temporary file and renamed when complete, so an
 //! interrupted run never leaves a file that looks whole.
 
-use std::fs::File;
-use std::io::{BufWriter, Write};
+use std::io::Write;
 use std::path::{Path, PathBuf};
 
+use super::partial_file::PartialFile;
 use crate::channel::LinkOutcome;
 use crate::channel::materials::MaterialTable;
 
 /// The measurement CSV being written.
 #[derive(Debug)]
 pub struct MeasurementCsv {
-    out: BufWriter<File>,
-    partial: PathBuf,
-    target: PathBuf,
+    file: PartialFile,
 }
 
 impl MeasurementCsv {
     /// Starts writing `target` (as `target.partial` until [`MeasurementCsv::finish`]).
     pub fn create(target: &Path) -> std::io::Result<Self> {
-        let mut partial = target.as_os_str().to_owned();
-        partial.push(".partial");
-        let partial = PathBuf::from(partial);
-        let mut out = BufWriter::new(File::create(&partial)?);
+        let mut file = PartialFile::create(target)?;
+        let out = file.out();
         write!(out, "t_s,anchor,range_m,true_range_m,link_class,error_m")?;
         for (name, _) in crate::channel::ErrorComponents::default().fields() {
             write!(out, ",{name}")?;
@@ -32,11 +28,7 @@ impl MeasurementCsv {
             out,
             ",first_path_power_dbm,rx_dbm,fp_dbm,path_length_m,crossed"
         )?;
-        Ok(Self {
-            out,
-            partial,
-            target: target.to_path_buf(),
-        })
+        Ok(Self { file })
     }
 
     /// Appends one exchange. `crossed` lists material:thickness pairs separated by ';'.
@@ -45,8 +37,9 @@ impl MeasurementCsv {
         let error = l
             .range_m
             .map_or(String::new(), |r| (r - l.true_range_m).to_string());
+        let out = self.file.out();
         write!(
-            self.out,
+            out,
             "{},{},{},{},{},{}",
             l.t,
             l.anchor,
@@ -56,7 +49,7 @@ impl MeasurementCsv {
             error
         )?;
         for (_, v) in l.components.fields() {
-            write!(self.out, ",{v}")?;
+            write!(out, ",{v}")?;
         }
         let crossed: Vec<String> = l
             .crossed
@@ -72,7 +65,7 @@ impl MeasurementCsv {
             (v.rx_dbm.to_string(), v.fp_dbm.to_string())
         });
         writeln!(
-            self.out,
+            out,
             ",{},{},{},{},{}",
             power,
             rx,
@@ -83,16 +76,12 @@ impl MeasurementCsv {
     }
 
     /// For an interrupted run: flushes what was written and leaves it under its `.partial` name.
-    pub fn abandon(mut self) -> std::io::Result<PathBuf> {
-        self.out.flush()?;
-        Ok(self.partial)
+    pub fn abandon(self) -> std::io::Result<PathBuf> {
+        self.file.abandon()
     }
 
     /// Flushes and moves the file to its final name.
-    pub fn finish(mut self) -> std::io::Result<PathBuf> {
-        self.out.flush()?;
-        self.out.get_ref().sync_all()?;
-        std::fs::rename(&self.partial, &self.target)?;
-        Ok(self.target)
+    pub fn finish(self) -> std::io::Result<PathBuf> {
+        self.file.finish()
     }
 }

@@ -2,8 +2,10 @@
 //! channel, every update feeds every estimator, and the errors are summarised.
 
 mod calibrate;
+mod cir_csv;
 mod csv;
 mod estimators;
+mod partial_file;
 pub mod report;
 
 use nalgebra::{Isometry3, Matrix2, Point2, Point3, Translation3, UnitQuaternion, Vector3};
@@ -14,6 +16,7 @@ use uwb_localize::{
     AnchorLayout, Calibration, LocalizeError, Odometry, RangeCalibration, RangeFrame,
 };
 
+pub use cir_csv::CirCsv;
 pub use csv::MeasurementCsv;
 pub use estimators::{NamedEstimator, build_causal, select_specs};
 pub use report::{ErrorSummary, FrameGroup, LinkSummary, RunReport};

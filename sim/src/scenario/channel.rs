@@ -4,6 +4,7 @@ use serde::Deserialize;
 
 use crate::channel::antenna::AntennaModel;
 use crate::channel::body::BodyModel;
+use crate::channel::cir::CirConfig;
 use crate::channel::levels::Room;
 use crate::channel::link_budget::{LinkBudget, Prf, RangeBiasTable, UwbChannel};
 use crate::channel::twr::{ClockParams, DW1000_TICK_S};
@@ -107,6 +108,9 @@ pub struct ChannelConfig {
     /// The closed room the links are in, for the diffuse part of the reported levels (none: open
     /// space, no diffuse field).
     pub room: Option<Room>,
+    /// The channel impulse response per exchange, and the first path detected from it (none: the
+    /// first path is the earliest one above the sensitivity, and no CIR is made).
+    pub cir: Option<CirConfig>,
 }
 
 /// Everything the channel model needs, presets resolved.
@@ -142,6 +146,8 @@ pub struct ChannelParams {
     pub max_reflection_excess_m: f64,
     /// The room's diffuse field (None: open space).
     pub room: Option<Room>,
+    /// The channel impulse response (None: off).
+    pub cir: Option<CirConfig>,
 }
 
 /// Constant range offset of the dw1000 preset, m: fitted to the Hanyang static LOS data (DWM1001 with
@@ -220,6 +226,7 @@ impl ChannelConfig {
                 diffraction: true,
                 max_reflection_excess_m: 6.0,
                 room: self.room,
+                cir: self.cir.filter(|c| c.enabled),
             },
             ChannelPreset::Dw1000 => ChannelParams {
                 preset: self.preset,
@@ -241,6 +248,7 @@ impl ChannelConfig {
                 diffraction: true,
                 max_reflection_excess_m: 6.0,
                 room: self.room,
+                cir: self.cir.filter(|c| c.enabled),
             },
         };
         if let Some(a) = self.anchor_antenna {
@@ -343,6 +351,11 @@ impl ChannelConfig {
             && let Err(e) = r.validate()
         {
             return err("room", e);
+        }
+        if let Some(c) = &self.cir
+            && let Err(e) = c.validate()
+        {
+            return err("cir", e);
         }
         if let Some(b) = &self.body
             && ![b.tail_mean_m, b.grazing_loss_db, b.axial_loss_db]

@@ -22,7 +22,7 @@ use crate::scenario::Scenario;
 use crate::world::World;
 
 /// The flat, transcribed from the data set's Fig. 1.
-const FLAT: &str = include_str!("../../../worlds/validation/kolakowski_flat.toml");
+pub const FLAT: &str = include_str!("../../../worlds/validation/kolakowski_flat.toml");
 /// Antenna height assumed for anchors and tags, m (not given by the data set).
 pub const HEIGHT_M: f64 = 1.2;
 
@@ -52,38 +52,40 @@ fn median(v: &mut [f64]) -> f64 {
     uwb_localize::math::median(v).unwrap_or(f64::NAN)
 }
 
+/// `location,x,y` rows of `results/NAME` under `dir`.
+fn read_locations(dir: &Path, name: &str) -> Result<BTreeMap<String, [f64; 2]>, DataError> {
+    let f = dir.join("results").join(name);
+    let t = std::fs::read_to_string(&f).map_err(|source| DataError::Read {
+        file: f.clone(),
+        source,
+    })?;
+    t.lines()
+        .enumerate()
+        .skip(1)
+        .filter(|(_, l)| !l.trim().is_empty())
+        .map(|(i, l)| {
+            let c: Vec<&str> = l.split(',').collect();
+            let num = |k: usize| c.get(k).and_then(|v| v.trim().parse::<f64>().ok());
+            match (c.first(), num(1), num(2)) {
+                (Some(id), Some(x), Some(y)) => Ok((id.trim().to_string(), [x, y])),
+                _ => Err(DataError::Format {
+                    file: f.clone(),
+                    line: i + 1,
+                    reason: "expected location,x,y".into(),
+                }),
+            }
+        })
+        .collect()
+}
+
 fn read_placements(dir: &Path) -> Result<Vec<Placement>, DataError> {
     let file = dir.join("kolakowski_ranges_extracted.csv");
     let text = std::fs::read_to_string(&file).map_err(|source| DataError::Read {
         file: file.clone(),
         source,
     })?;
-    let read_locations = |name: &str| -> Result<BTreeMap<String, [f64; 2]>, DataError> {
-        let f = dir.join("results").join(name);
-        let t = std::fs::read_to_string(&f).map_err(|source| DataError::Read {
-            file: f.clone(),
-            source,
-        })?;
-        t.lines()
-            .enumerate()
-            .skip(1)
-            .filter(|(_, l)| !l.trim().is_empty())
-            .map(|(i, l)| {
-                let c: Vec<&str> = l.split(',').collect();
-                let num = |k: usize| c.get(k).and_then(|v| v.trim().parse::<f64>().ok());
-                match (c.first(), num(1), num(2)) {
-                    (Some(id), Some(x), Some(y)) => Ok((id.trim().to_string(), [x, y])),
-                    _ => Err(DataError::Format {
-                        file: f.clone(),
-                        line: i + 1,
-                        reason: "expected location,x,y".into(),
-                    }),
-                }
-            })
-            .collect()
-    };
-    let anchors = read_locations("anchors.csv")?;
-    let tags = read_locations("tags.csv")?;
+    let anchors = read_locations(dir, "anchors.csv")?;
+    let tags = read_locations(dir, "tags.csv")?;
     let mut by_file: BTreeMap<u32, Placement> = BTreeMap::new();
     let mut lines = text.lines().enumerate();
     let header: Vec<&str> = lines
@@ -144,6 +146,47 @@ fn read_placements(dir: &Path) -> Result<Vec<Placement>, DataError> {
         entry.errors.push(dist - truth);
     }
     Ok(by_file.into_values().collect())
+}
+
+/// Anchor and tag positions (x, y) of each log file, by file number.
+pub type LogPlacements = BTreeMap<u32, ([f64; 2], [f64; 2])>;
+
+/// The placements of the log files, from `results/pairs.csv`, `anchors.csv` and `tags.csv` under
+/// `dir`.
+pub fn placements_by_file(dir: &Path) -> Result<LogPlacements, DataError> {
+    let anchors = read_locations(dir, "anchors.csv")?;
+    let tags = read_locations(dir, "tags.csv")?;
+    let f = dir.join("results").join("pairs.csv");
+    let t = std::fs::read_to_string(&f).map_err(|source| DataError::Read {
+        file: f.clone(),
+        source,
+    })?;
+    t.lines()
+        .enumerate()
+        .skip(1)
+        .filter(|(_, l)| !l.trim().is_empty())
+        .map(|(i, l)| {
+            let c: Vec<&str> = l.split(',').map(str::trim).collect();
+            let bad = |reason: &str| DataError::Format {
+                file: f.clone(),
+                line: i + 1,
+                reason: reason.to_string(),
+            };
+            let id: u32 = c
+                .first()
+                .and_then(|v| v.parse().ok())
+                .ok_or_else(|| bad("expected file_number,anchor_location,tag_location"))?;
+            let anchor = c
+                .get(1)
+                .and_then(|a| anchors.get(*a))
+                .ok_or_else(|| bad("unknown anchor location"))?;
+            let tag = c
+                .get(2)
+                .and_then(|t| tags.get(*t))
+                .ok_or_else(|| bad("unknown tag location"))?;
+            Ok((id, (*anchor, *tag)))
+        })
+        .collect()
 }
 
 /// Reads the data under `data_dir` and compares it with `seeds` simulated device sets in the flat.

@@ -3,11 +3,13 @@
 //! - [`hanyang`]: static LOS range error per distance band, DWM1001 outdoors 2–60 m (Hanyang University
 //!   ADIP-lab, Scientific Data 2025, doi:10.1038/s41597-025-05887-9, Apache-2.0).
 //! - [`kolakowski`]: NLOS range excess in a furnished flat (Kolakowski's UWB CIR data set).
+//! - [`kolakowski_cir`]: the simulated CIR's features against the chip's accumulator dumps there.
 //! - [`dynamic`]: position errors of LS and the EKF on a simulated Hanyang walk against the real one.
 
 pub mod dynamic;
 pub mod hanyang;
 pub mod kolakowski;
+pub mod kolakowski_cir;
 
 use std::path::{Path, PathBuf};
 

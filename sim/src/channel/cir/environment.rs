@@ -1,0 +1,456 @@
+//! The diffuse tail of the channel impulse response: the IEEE 802.15.4a channel model (A. F. Molisch
+//! et al., "A comprehensive standardized model for ultrawideband propagation channels", IEEE Trans.
+//! Antennas Propag. 54(11), 2006; parameters from its Table I, as the task group's final report
+//! IEEE 802.15-04-0662 lists them for its reference implementation).
+//!
+//! A modified Saleh–Valenzuela model: clusters arrive as a Poisson process of rate Λ, their number is
+//! Poisson with mean L̄, each carries power exp(−T_l/Γ) with a log-normal spread σ_cluster; within a
+//! cluster rays arrive as a mixture of two Poisson processes (rate λ₁ with probability β, else λ₂; or one
+//! ray per tap for the industrial sets), each with mean power exp(−τ/γ_l)/γ_l, γ_l = k_γ·T_l + γ₀. NLOS
+//! sets either start the first cluster late (an exponential wait of rate Λ) or let its power rise as
+//! (1 − χ·e^(−τ/γ_rise))·e^(−τ/γ₁).
+//!
+//! Here the model gives only what the geometry does not: the geometric paths (direct or through
+//! materials, around bodies and edges, reflected) are added to it as deterministic arrivals, and in a
+//! line-of-sight set the model's first ray (the direct path) is left out. Its draws are in powers
+//! relative to that first ray; the accumulator normalises them ([`super::Accumulator::add_tail`]). Small-scale fading
+//! is Rayleigh (Nakagami m = 1; the sets' mean m lies between 0.8 and 1.2 but for the open outdoor
+//! set's 2.6), and where rays arrive faster than one per two taps their sum over a tap is drawn as one
+//! complex Gaussian of the expected power (many rays of random phase).
+
+use rand::{Rng, RngCore};
+use rand_distr::{Distribution, Exp, Poisson, StandardNormal};
+use serde::{Deserialize, Serialize};
+
+use super::pulse::TAP_S;
+
+/// The environment classes of IEEE 802.15.4a.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum Environment {
+    /// Residential (CM1 LOS, CM2 NLOS).
+    Residential,
+    /// Indoor office (CM3 LOS, CM4 NLOS).
+    #[default]
+    Office,
+    /// Outdoor suburban (CM5 LOS, CM6 NLOS).
+    Outdoor,
+    /// Industrial halls (CM7 LOS, CM8 NLOS).
+    Industrial,
+    /// Open outdoor, farm land (CM9, measured NLOS only: used for both).
+    OpenOutdoor,
+}
+
+/// How rays arrive within a cluster.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Rays {
+    /// One Poisson process, rate per ns.
+    Poisson(f64),
+    /// Rate λ₁ with probability β, else λ₂, per ns.
+    Mixed {
+        lambda_1: f64,
+        lambda_2: f64,
+        beta: f64,
+    },
+    /// One ray per tap (tapped delay line).
+    Tapped,
+}
+
+impl Rays {
+    /// Mean time between rays, ns.
+    fn mean_gap_ns(self) -> f64 {
+        match self {
+            Self::Poisson(l) => 1.0 / l,
+            Self::Mixed {
+                lambda_1,
+                lambda_2,
+                beta,
+            } => beta / lambda_1 + (1.0 - beta) / lambda_2,
+            Self::Tapped => TAP_S * 1e9,
+        }
+    }
+
+    fn next_gap_ns(self, rng: &mut dyn RngCore) -> f64 {
+        match self {
+            Self::Poisson(l) => exp(l, rng),
+            Self::Mixed {
+                lambda_1,
+                lambda_2,
+                beta,
+            } => {
+                if rng.random::<f64>() < beta {
+                    exp(lambda_1, rng)
+                } else {
+                    exp(lambda_2, rng)
+                }
+            }
+            Self::Tapped => TAP_S * 1e9,
+        }
+    }
+}
+
+fn exp(rate: f64, rng: &mut dyn RngCore) -> f64 {
+    Exp::new(rate).map_or(f64::INFINITY, |d| d.sample(rng))
+}
+
+/// How the first cluster starts.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum FirstCluster {
+    /// At the direct path's delay, its first ray being the direct path (LOS sets).
+    AtDirect,
+    /// After an exponential wait of rate Λ.
+    Delayed,
+    /// At the direct path's delay, rising: (1 − χ·e^(−τ/γ_rise))·e^(−τ/γ₁).
+    Rising {
+        gamma_rise: f64,
+        gamma_1: f64,
+        chi: f64,
+    },
+}
+
+/// One parameter set (times in ns).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TailModel {
+    cluster_rate: f64,
+    clusters_mean: f64,
+    rays: Rays,
+    cluster_decay: f64,
+    ray_decay: f64,
+    k_gamma: f64,
+    sigma_cluster_db: f64,
+    first: FirstCluster,
+    single_cluster: bool,
+}
+
+impl Environment {
+    /// The parameter set of this environment in line of sight (`los`) or not (Molisch et al. 2006,
+    /// Table I).
+    pub fn tail(self, los: bool) -> TailModel {
+        let m =
+            |cluster_rate, clusters_mean, rays, cluster_decay, ray_decay, k_gamma, sigma, first| {
+                TailModel {
+                    cluster_rate,
+                    clusters_mean,
+                    rays,
+                    cluster_decay,
+                    ray_decay,
+                    k_gamma,
+                    sigma_cluster_db: sigma,
+                    first,
+                    single_cluster: false,
+                }
+            };
+        let mixed = |lambda_1, lambda_2, beta| Rays::Mixed {
+            lambda_1,
+            lambda_2,
+            beta,
+        };
+        use FirstCluster::*;
+        match (self, los) {
+            (Self::Residential, true) => m(
+                0.047,
+                3.0,
+                mixed(1.54, 0.15, 0.095),
+                22.61,
+                12.53,
+                0.0,
+                2.75,
+                AtDirect,
+            ),
+            (Self::Residential, false) => m(
+                0.12,
+                3.5,
+                mixed(1.77, 0.15, 0.045),
+                26.27,
+                17.5,
+                0.0,
+                2.93,
+                Delayed,
+            ),
+            (Self::Office, true) => m(
+                0.016,
+                5.4,
+                mixed(0.19, 2.97, 0.0184),
+                14.6,
+                6.4,
+                0.0,
+                3.0,
+                AtDirect,
+            ),
+            (Self::Office, false) => m(
+                0.19,
+                3.1,
+                mixed(0.11, 2.09, 0.0096),
+                19.8,
+                11.2,
+                0.0,
+                3.0,
+                Rising {
+                    gamma_rise: 15.21,
+                    gamma_1: 11.84,
+                    chi: 0.78,
+                },
+            ),
+            (Self::Outdoor, true) => m(
+                0.0448,
+                13.6,
+                mixed(0.13, 2.41, 0.0078),
+                31.7,
+                3.7,
+                0.0,
+                3.0,
+                AtDirect,
+            ),
+            (Self::Outdoor, false) => m(
+                0.0243,
+                10.5,
+                mixed(0.15, 1.13, 0.062),
+                104.7,
+                9.3,
+                0.0,
+                3.0,
+                Delayed,
+            ),
+            (Self::Industrial, true) => {
+                m(0.0709, 4.75, Rays::Tapped, 3.1, 0.15, 0.21, 4.32, AtDirect)
+            }
+            (Self::Industrial, false) => TailModel {
+                single_cluster: true,
+                ..m(
+                    0.089,
+                    1.0,
+                    Rays::Tapped,
+                    5.83,
+                    0.3,
+                    0.44,
+                    2.88,
+                    Rising {
+                        gamma_rise: 4.0,
+                        gamma_1: 19.7,
+                        chi: 0.99,
+                    },
+                )
+            },
+            (Self::OpenOutdoor, _) => m(
+                0.0305,
+                3.31,
+                Rays::Poisson(0.0225),
+                56.0,
+                0.92,
+                0.0,
+                3.0,
+                Delayed,
+            ),
+        }
+    }
+}
+
+/// Where a tail's power goes: per tap as expected power (dense rays) or as single rays.
+pub trait TailSink {
+    /// Expected power `p` (relative units) arriving within the tap at `tap` (dense rays).
+    fn dense(&mut self, tap: usize, p: f64, rng: &mut dyn RngCore);
+    /// One ray of expected power `p` at fractional tap position `at`.
+    fn ray(&mut self, at: f64, p: f64, rng: &mut dyn RngCore);
+}
+
+impl TailModel {
+    /// True when rays arrive at least once per two taps on average: their sum per tap is then drawn
+    /// as one Gaussian.
+    pub fn is_dense(&self) -> bool {
+        self.rays.mean_gap_ns() <= 2.0 * TAP_S * 1e9
+    }
+
+    /// The decay of the first cluster's rays, ns: what a unit-power cluster's first ray is scaled by
+    /// (its mean power 1/γ), so that the first ray has unit power.
+    fn reference_decay(&self) -> f64 {
+        self.ray_decay
+    }
+
+    /// True for the line-of-sight sets, whose first ray is the direct path.
+    pub fn starts_with_the_direct_path(&self) -> bool {
+        self.first == FirstCluster::AtDirect
+    }
+
+    /// Draws one realisation of the tail over `taps` taps after the direct path's tap position
+    /// `direct_at`, in powers relative to the unobstructed direct path's, into `sink`.
+    pub fn draw(
+        &self,
+        direct_at: f64,
+        taps: usize,
+        rng: &mut dyn RngCore,
+        sink: &mut dyn TailSink,
+    ) {
+        let tap_ns = TAP_S * 1e9;
+        let end_ns = (taps as f64 - direct_at) * tap_ns;
+        let clusters = if self.single_cluster {
+            1
+        } else {
+            Poisson::new(self.clusters_mean)
+                .map_or(1.0, |d: Poisson<f64>| d.sample(rng))
+                .max(1.0) as usize
+        };
+        let scale = self.reference_decay();
+        let mut start = match self.first {
+            FirstCluster::Delayed => exp(self.cluster_rate, rng),
+            _ => 0.0,
+        };
+        let dense = self.is_dense();
+        let density = tap_ns / self.rays.mean_gap_ns();
+        for l in 0..clusters {
+            if start >= end_ns {
+                break;
+            }
+            let first = l == 0;
+            let shadow: f64 = if first && self.first == FirstCluster::AtDirect {
+                // The line-of-sight cluster's power is the reference of the scale.
+                0.0
+            } else {
+                let z: f64 = StandardNormal.sample(rng);
+                z * self.sigma_cluster_db
+            };
+            let power = (-start / self.cluster_decay).exp() * 10f64.powf(shadow / 10.0) * scale;
+            let (gamma, rise) = match (first, self.first) {
+                (
+                    true,
+                    FirstCluster::Rising {
+                        gamma_rise,
+                        gamma_1,
+                        chi,
+                    },
+                ) => {
+                    let norm =
+                        (gamma_1 + gamma_rise) / gamma_1 / (gamma_1 + gamma_rise * (1.0 - chi));
+                    (gamma_1, Some((gamma_rise, chi, norm)))
+                }
+                _ => (self.k_gamma * start + self.ray_decay, None),
+            };
+            let mean_at = |tau: f64| -> f64 {
+                match rise {
+                    Some((gr, chi, norm)) => {
+                        power * (1.0 - chi * (-tau / gr).exp()) * (-tau / gamma).exp() * norm
+                    }
+                    None => power / gamma * (-tau / gamma).exp(),
+                }
+            };
+            let span = (10.0 * gamma).min(end_ns - start);
+            if dense {
+                // Taps whose centre lies after the cluster's start, each with the rays expected in it.
+                let first_tap = (direct_at + start / tap_ns).ceil().max(0.0) as usize;
+                let mut tap = first_tap;
+                while tap < taps {
+                    let tau = (tap as f64 - direct_at) * tap_ns - start;
+                    if tau > span {
+                        break;
+                    }
+                    let skip_direct = first && self.first == FirstCluster::AtDirect && tau < tap_ns;
+                    let p = mean_at(tau) * density * if skip_direct { tau / tap_ns } else { 1.0 };
+                    sink.dense(tap, p, rng);
+                    tap += 1;
+                }
+            } else {
+                let mut tau = if first && self.first == FirstCluster::AtDirect {
+                    self.rays.next_gap_ns(rng)
+                } else {
+                    0.0
+                };
+                while tau < span {
+                    sink.ray(direct_at + (start + tau) / tap_ns, mean_at(tau), rng);
+                    tau += self.rays.next_gap_ns(rng);
+                }
+            }
+            start += exp(self.cluster_rate, rng);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rng::stream_rng;
+
+    #[derive(Default)]
+    struct Collect {
+        dense: Vec<(usize, f64)>,
+        rays: Vec<(f64, f64)>,
+    }
+
+    impl TailSink for Collect {
+        fn dense(&mut self, tap: usize, p: f64, _rng: &mut dyn RngCore) {
+            self.dense.push((tap, p));
+        }
+        fn ray(&mut self, at: f64, p: f64, _rng: &mut dyn RngCore) {
+            self.rays.push((at, p));
+        }
+    }
+
+    /// The industrial NLOS set (one cluster, a ray every tap) follows Molisch et al.'s first-cluster
+    /// shape (1 − χ·e^(−τ/γ_rise))·e^(−τ/γ₁) with χ = 0.99, γ_rise = 4 ns, γ₁ = 19.7 ns.
+    #[test]
+    fn the_rising_first_cluster_follows_its_closed_form() {
+        let model = Environment::Industrial.tail(false);
+        assert!(model.is_dense() && !model.starts_with_the_direct_path());
+        let mut sink = Collect::default();
+        model.draw(10.0, 200, &mut stream_rng(1, 0, 0), &mut sink);
+        let shape = |tau: f64| (1.0 - 0.99 * (-tau / 4.0).exp()) * (-tau / 19.7).exp();
+        let tap_ns = TAP_S * 1e9;
+        let (t0, p0) = sink.dense[5];
+        for &(tap, p) in &sink.dense[6..60] {
+            let tau = |t: usize| (t as f64 - 10.0) * tap_ns;
+            let expected = shape(tau(tap)) / shape(tau(t0));
+            assert!(
+                (p / p0 - expected).abs() < 1e-12 * expected.max(1.0),
+                "tap {tap}"
+            );
+        }
+        assert!(sink.rays.is_empty());
+    }
+
+    /// Ray gaps of the mixed Poisson process average β/λ₁ + (1 − β)/λ₂ (residential LOS: 6.09 ns), and
+    /// that set's rays are drawn one by one.
+    #[test]
+    fn rays_arrive_at_the_mixed_poisson_rate() {
+        let rays = Rays::Mixed {
+            lambda_1: 1.54,
+            lambda_2: 0.15,
+            beta: 0.095,
+        };
+        let mut rng = stream_rng(2, 0, 0);
+        let n = 200_000;
+        let mean = (0..n).map(|_| rays.next_gap_ns(&mut rng)).sum::<f64>() / n as f64;
+        let expected = 0.095 / 1.54 + 0.905 / 0.15;
+        assert!(
+            (mean - expected).abs() / expected < 0.01,
+            "{mean} vs {expected}"
+        );
+        assert!(!Environment::Residential.tail(true).is_dense());
+        assert!(Environment::Office.tail(true).is_dense());
+    }
+
+    /// Line-of-sight clusters start at the direct path and leave its ray out; the mean number of
+    /// clusters is the set's L̄ where the window holds them all (residential LOS: 3).
+    #[test]
+    fn clusters_are_poisson_in_number() {
+        let model = Environment::Residential.tail(true);
+        let mut rng = stream_rng(3, 0, 0);
+        let (mut first, mut runs) = (f64::INFINITY, 0);
+        let mut total = 0usize;
+        while runs < 2000 {
+            let mut sink = Collect::default();
+            model.draw(10.0, 100_000, &mut rng, &mut sink);
+            // Clusters start where a ray's delay drops back: count the restarts.
+            let mut starts = 1;
+            for w in sink.rays.windows(2) {
+                if w[1].0 < w[0].0 {
+                    starts += 1;
+                }
+            }
+            total += starts;
+            first = first.min(sink.rays.first().map_or(f64::INFINITY, |r| r.0));
+            runs += 1;
+        }
+        assert!(first > 10.0, "the direct path's own ray is left out");
+        let mean = total as f64 / runs as f64;
+        // Poisson(3) floored at 1: E = 3 + P(0)·1 = 3 + e^−3 = 3.05; 2000 runs: SE 0.04.
+        assert!((mean - (3.0 + (-3f64).exp())).abs() < 0.15, "{mean}");
+    }
+}

@@ -1,0 +1,233 @@
+//! The simulated channel impulse response against the DW1000's own: the three raw DecaRanging logs of
+//! Kolakowski's furnished flat (`results/1.log` LOS, `6.log` NLOS, `3.log` NDP NLOS; EVK1000,
+//! channel 2, 64 MHz PRF; CC BY 4.0, M. Kolakowski, doi:10.5281/zenodo.4742391) hold the whole
+//! accumulator of every exchange beside the chip's first-path index (HLP). The same placements are
+//! simulated in the transcribed flat with the CIR on, and the features NLOS detectors use
+//! ([`CirFeatures`]) are compared per label, the medians over the exchanges.
+//!
+//! What was fitted on these logs: the accumulator's dynamic-range floor (on `1.log`); the pulse shape
+//! follows from the bandwidth and is only compared with them (see `channel::cir::pulse`).
+
+use std::path::Path;
+
+use nalgebra::Point3;
+
+use super::DataError;
+use crate::channel::cir::features::CirFeatures;
+use crate::channel::cir::{NOISE_TAPS, WINDOW_START, WINDOW_TAPS};
+use crate::channel::{Channel, Devices, LinkPoses};
+use crate::rng::stream_rng;
+use crate::scenario::Scenario;
+use crate::world::World;
+
+/// The logs and their labels (`results/labels.csv` of the data set).
+const LOGS: [(u32, &str); 3] = [(1, "LOS"), (6, "NLOS"), (3, "NDP NLOS")];
+
+/// Accumulator length of a 64 MHz-PRF dump.
+const DUMP_TAPS: usize = 1016;
+
+/// One exchange of a log: the chip's first-path index and its accumulator.
+#[derive(Debug, Clone)]
+pub struct LoggedCir {
+    /// HLP: the first-path index, taps.
+    pub fp_index: f64,
+    /// Magnitudes of the 1016 taps.
+    pub magnitudes: Vec<f64>,
+}
+
+/// Reads the exchanges of a DecaRanging accumulator log, and counts the accumulators it holds without
+/// an `RX OK` line before them (no first-path index: not used).
+pub fn read_log(file: &Path) -> Result<(Vec<LoggedCir>, usize), DataError> {
+    let text = std::fs::read_to_string(file).map_err(|source| DataError::Read {
+        file: file.to_path_buf(),
+        source,
+    })?;
+    let bad = |line: usize, reason: &str| DataError::Format {
+        file: file.to_path_buf(),
+        line,
+        reason: reason.to_string(),
+    };
+    let mut out = Vec::new();
+    let mut skipped = 0;
+    let mut fp: Option<f64> = None;
+    let mut taps: Option<Vec<f64>> = None;
+    for (i, line) in text.lines().enumerate() {
+        if line.starts_with("RX OK") {
+            let at = line
+                .find("HLP(")
+                .ok_or_else(|| bad(i + 1, "RX OK line without HLP(…)"))?;
+            let rest = &line[at + 4..];
+            let end = rest
+                .find(')')
+                .ok_or_else(|| bad(i + 1, "unclosed HLP(…)"))?;
+            fp = Some(
+                rest[..end]
+                    .trim()
+                    .parse()
+                    .map_err(|_| bad(i + 1, "HLP is not a number"))?,
+            );
+        } else if let Some(n) = line.strip_prefix("Accum Len ") {
+            if n.trim() != DUMP_TAPS.to_string() {
+                return Err(bad(i + 1, "expected an accumulator of 1016 taps"));
+            }
+            taps = Some(Vec::with_capacity(DUMP_TAPS));
+        } else if let Some(t) = taps.as_mut() {
+            let Some((re, im)) = line.split_once(',') else {
+                return Err(bad(i + 1, "expected a tap \"re, im\""));
+            };
+            let (re, im): (f64, f64) = match (re.trim().parse(), im.trim().parse()) {
+                (Ok(re), Ok(im)) => (re, im),
+                _ => return Err(bad(i + 1, "a tap is not two numbers")),
+            };
+            t.push(re.hypot(im));
+            if t.len() == DUMP_TAPS {
+                let magnitudes = taps.take().unwrap_or_default();
+                match fp.take() {
+                    Some(fp_index) => out.push(LoggedCir {
+                        fp_index,
+                        magnitudes,
+                    }),
+                    None => skipped += 1,
+                }
+            }
+        }
+    }
+    if taps.is_some() {
+        return Err(bad(
+            text.lines().count(),
+            "the last accumulator is cut short",
+        ));
+    }
+    Ok((out, skipped))
+}
+
+/// The features of a window of magnitudes starting at accumulator index [`WINDOW_START`], its edge at
+/// accumulator index `fp_index`; the noise from the window's first [`NOISE_TAPS`], as the simulated
+/// chip estimates it.
+fn features(window: &[f64], fp_index: f64) -> Option<CirFeatures> {
+    let noise = window[..NOISE_TAPS].iter().map(|m| m * m).sum::<f64>() / NOISE_TAPS as f64;
+    CirFeatures::of(window, fp_index - WINDOW_START as f64, noise)
+}
+
+/// Medians of the features of one label, measured and simulated.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct LabelCir {
+    /// Label as in the data set.
+    pub label: String,
+    /// Exchanges in the log.
+    pub exchanges: usize,
+    /// Accumulators in the log without a first-path index (not used).
+    pub skipped: usize,
+    /// Medians of the log's features.
+    pub measured: CirFeatures,
+    /// Medians of the simulated exchanges' features.
+    pub simulated: CirFeatures,
+}
+
+fn medians(f: &[CirFeatures]) -> CirFeatures {
+    let m = |g: fn(&CirFeatures) -> f64| {
+        let mut v: Vec<f64> = f.iter().map(g).collect();
+        uwb_localize::math::median(&mut v).unwrap_or(f64::NAN)
+    };
+    CirFeatures {
+        fp_to_peak: m(|f| f.fp_to_peak),
+        rise_time_ns: m(|f| f.rise_time_ns),
+        rms_delay_spread_ns: m(|f| f.rms_delay_spread_ns),
+    }
+}
+
+/// Reads the three logs under `data_dir` and compares their features with `seeds` simulated runs of
+/// the same placements in `flat` (the flat's scenario text), with the CIR on.
+pub fn compare(data_dir: &Path, flat: &str, seeds: u64) -> Result<Vec<LabelCir>, DataError> {
+    let dir = data_dir.join("kolakowski-uwb-cirs-2018");
+    let placements = super::kolakowski::placements_by_file(&dir)?;
+    let mut scenario = Scenario::from_text(
+        flat.to_string(),
+        Path::new("worlds/validation/kolakowski_flat.toml"),
+    )
+    .map_err(|e| DataError::Simulation(e.to_string()))?;
+    scenario
+        .config
+        .channel
+        .cir
+        .get_or_insert_with(Default::default)
+        .enabled = true;
+    let world = World::build(&scenario).map_err(|e| DataError::Simulation(e.to_string()))?;
+    let mut rows = Vec::new();
+    for (id, label) in LOGS {
+        let file = dir.join("results").join(format!("{id}.log"));
+        let (logged, skipped) = read_log(&file)?;
+        let measured: Vec<CirFeatures> = logged
+            .iter()
+            .filter_map(|c| {
+                features(
+                    &c.magnitudes[WINDOW_START..WINDOW_START + WINDOW_TAPS],
+                    c.fp_index,
+                )
+            })
+            .collect();
+        let (anchor, tag) = placements
+            .get(&id)
+            .copied()
+            .ok_or_else(|| DataError::Format {
+                file: dir.join("results").join("pairs.csv"),
+                line: 0,
+                reason: format!("no placement for file {id}"),
+            })?;
+        let poses = LinkPoses::facing(
+            Point3::new(anchor[0], anchor[1], super::kolakowski::HEIGHT_M),
+            Point3::new(tag[0], tag[1], super::kolakowski::HEIGHT_M),
+        );
+        let mut simulated = Vec::new();
+        for seed in 0..seeds {
+            let mut channel = Channel::for_scenario(&scenario.config);
+            let mut rng = stream_rng(seed, 2, u64::from(id));
+            let mut devices = Devices::draw(channel.params(), 1, &mut rng);
+            for k in 0..logged.len() {
+                let o = channel.exchange(&world, 0, &poses, 0.1 * k as f64, &mut devices, &mut rng);
+                if let Some(cir) = o.cir.as_deref() {
+                    let mag: Vec<f64> = cir
+                        .taps
+                        .iter()
+                        .map(|[re, im]| f64::from(re.hypot(*im)))
+                        .collect();
+                    simulated.extend(features(&mag, cir.diagnostics.fp_index));
+                }
+            }
+        }
+        rows.push(LabelCir {
+            label: label.to_string(),
+            exchanges: measured.len(),
+            skipped,
+            measured: medians(&measured),
+            simulated: medians(&simulated),
+        });
+    }
+    Ok(rows)
+}
+
+/// The comparison as a Markdown table.
+pub fn markdown(rows: &[LabelCir]) -> String {
+    let mut s = String::from(
+        "| label | exchanges | first path / peak, measured | simulated | Δ | rise time, measured | simulated | Δ | RMS delay spread, measured | simulated | Δ |\n|---|---|---|---|---|---|---|---|---|---|---|\n",
+    );
+    let d = |sim: f64, meas: f64| 100.0 * (sim - meas) / meas;
+    for r in rows {
+        let (m, sim) = (&r.measured, &r.simulated);
+        s += &format!(
+            "| {} | {} | {:.2} | {:.2} | {:+.0} % | {:.1} ns | {:.1} ns | {:+.0} % | {:.1} ns | {:.1} ns | {:+.0} % |\n",
+            r.label,
+            r.exchanges,
+            m.fp_to_peak,
+            sim.fp_to_peak,
+            d(sim.fp_to_peak, m.fp_to_peak),
+            m.rise_time_ns,
+            sim.rise_time_ns,
+            d(sim.rise_time_ns, m.rise_time_ns),
+            m.rms_delay_spread_ns,
+            sim.rms_delay_spread_ns,
+            d(sim.rms_delay_spread_ns, m.rms_delay_spread_ns),
+        );
+    }
+    s
+}
