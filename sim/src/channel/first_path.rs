@@ -177,17 +177,12 @@ impl FirstPathSearch {
             let g_tag = tag_antenna.gain_dbi(&(poses.tag.rotation.inverse() * c.at_tag));
             budget.received_power_dbm(c.length_m, g_anchor, g_tag, c.loss_db)
         };
-        // With the CIR on, a path counts as detectable where the leading-edge detector could see it
-        // (the CIR decides below); else where the receiver's sensitivity is.
+        // The search keeps the paths a packet could be received over (at or above the sensitivity).
+        // With the CIR on it offers the CIR those, the direct path and every reflection whatever
+        // their power, and the CIR's leading edge decides; paths around edges weaker than the
+        // sensitivity are not traced.
         let cir = params.cir;
-        let path_threshold_dbm = cir.map(|c| c.single_path_threshold_dbm(self.accumulator.pulse()));
-        let detected = |p: f64| {
-            !dropouts
-                || match path_threshold_dbm {
-                    Some(t) => p >= t,
-                    None => budget.is_detected(p),
-                }
-        };
+        let detected = |p: f64| !dropouts || budget.is_detected(p);
         let mut specular = std::mem::take(&mut self.specular);
         specular.clear();
         let wavelength_m = SPEED_OF_LIGHT / budget.channel.centre_frequency_hz();
@@ -275,7 +270,7 @@ impl FirstPathSearch {
                 crossed: self.opaque_crossed(world, a, tag),
             });
         };
-        if !detected(power_dbm) {
+        if !detected(power_dbm) && cir.is_none() {
             self.specular = specular;
             return Err(Lost {
                 power_dbm,
@@ -433,14 +428,17 @@ impl FirstPathSearch {
             .filter(|(c, _)| c.class == LinkClass::HardNlos || c.class == LinkClass::Diffracted)
             .map(|(_, p)| 10f64.powf(p / 10.0))
             .sum();
+        // The accumulator's many draws come from a generator of their own, seeded from the exchange's
+        // stream: one draw there, and the per-tap draws without its indirection.
+        let mut draws = super::cir::cir_rng(rng);
         acc.add_tail(
             &cfg.environment.tail(los),
             direct_at,
             reference_dbm,
             traced_mw,
-            rng,
+            &mut draws,
         );
-        acc.add_noise(cfg.tap_noise_dbm(), rng);
+        acc.add_noise(cfg.tap_noise_dbm(), &mut draws);
         let d = acc.diagnose(cfg, budget.prf).ok_or(())?;
         if params.dropouts && !budget.is_detected(d.levels.rx_dbm) {
             return Err(());

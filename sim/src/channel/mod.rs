@@ -14,6 +14,7 @@
 //! | received-level bias, drop-outs | log-distance link budget, APS011 table, sensitivity | [`link_budget`] |
 //! | clock drift, antenna-delay error, quantisation, jitter | simulated SS/DS-TWR timestamps | [`twr`] |
 //! | per-pair bias and noise | a table (the paper's Table 1 is one) | [`crate::scenario::channel`] |
+//! | channel impulse response, DW1000 diagnostics, leading-edge detection (on demand) | traced paths + IEEE 802.15.4a tail (Molisch et al. 2006); DW1000 user manual §4.7 | [`cir`] |
 
 pub mod antenna;
 pub mod body;

@@ -128,6 +128,23 @@ pub(super) fn run(args: &BenchArgs, out: &mut dyn Write) -> anyhow::Result<()> {
         "(the run's {} exchanges again on a fresh world and channel, each timed alone, best of {CAST_PASSES} passes; the cast is parry's on every collider the link's bounding volumes reach, as rapier's intersect_ray)",
         exchanges.len()
     )?;
+    // The same exchanges with the channel impulse response on (the world's [channel.cir], or its
+    // defaults).
+    let mut with_cir = scenario.clone();
+    with_cir
+        .config
+        .channel
+        .cir
+        .get_or_insert_with(Default::default)
+        .enabled = true;
+    let (cir_link_s, cir_cast_s) = link_and_cast_cost(&with_cir, seed, &exchanges)?;
+    writeln!(
+        out,
+        "with the CIR on: one link evaluation {:.3} µs, one ray cast {:.3} µs: a link costs {:.2} ray casts",
+        cir_link_s * 1e6,
+        cir_cast_s * 1e6,
+        cir_link_s / cir_cast_s
+    )?;
     Ok(())
 }
 

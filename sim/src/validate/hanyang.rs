@@ -235,13 +235,18 @@ pub fn compare(data_dir: &Path, seeds: u64) -> Result<Comparison, DataError> {
     })
 }
 
-/// Per distance band, the median RX − FP level gap: measured in LOS, simulated in LOS, measured in
-/// NLOS, dB.
+/// Per distance band, the median RX − FP level gap: measured in LOS, simulated in LOS (paths summed
+/// in power, and from the channel impulse response), measured in NLOS, dB.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct LevelGaps {
-    /// (band, measured LOS, simulated LOS, measured NLOS).
-    pub bands: Vec<((u32, u32), f64, f64, f64)>,
+    /// (band, measured LOS, simulated LOS, simulated LOS from the CIR, measured NLOS).
+    pub bands: Vec<((u32, u32), f64, f64, f64, f64)>,
 }
+
+/// The environment class of the Hanyang static site for the CIR's tail: open ground with no
+/// building near the links.
+pub const SITE_ENVIRONMENT: crate::channel::cir::Environment =
+    crate::channel::cir::Environment::OpenOutdoor;
 
 /// The median RX − FP gap per band of the Hanyang static files (`RSSI(dBm)` − `RSSI_fp(dBm)`), LOS
 /// and NLOS, and of the dw1000 preset over the outdoor floor with `seeds` device sets. The NLOS
@@ -283,6 +288,17 @@ pub fn level_gaps(data_dir: &Path, seeds: u64) -> Result<LevelGaps, DataError> {
         &placements,
         &mut |_, k, o| simulated[band_of[k]].extend(o.levels.map(|l| l.gap_db())),
     )?;
+    let mut from_cir = vec![Vec::new(); BANDS_M.len()];
+    let with_cir = ChannelConfig {
+        cir: Some(crate::channel::cir::CirConfig {
+            environment: SITE_ENVIRONMENT,
+            ..Default::default()
+        }),
+        ..ChannelConfig::default()
+    };
+    exchanges(&outdoor(with_cir)?, seeds, 1, &placements, &mut |_, k, o| {
+        from_cir[band_of[k]].extend(o.levels.map(|l| l.gap_db()))
+    })?;
     let median = |v: &[f64]| uwb_localize::math::median(&mut v.to_vec()).unwrap_or(f64::NAN);
     Ok(LevelGaps {
         bands: BANDS_M
@@ -293,6 +309,7 @@ pub fn level_gaps(data_dir: &Path, seeds: u64) -> Result<LevelGaps, DataError> {
                     band,
                     median(&measured[0][b]),
                     median(&simulated[b]),
+                    median(&from_cir[b]),
                     median(&measured[1][b]),
                 )
             })
@@ -304,12 +321,13 @@ impl LevelGaps {
     /// The gaps as a Markdown table, dB.
     pub fn markdown(&self) -> String {
         let mut s = String::from(
-            "| distance band | measured LOS | simulated LOS | Δ | measured NLOS | measured NLOS − LOS |\n|---|---|---|---|---|---|\n",
+            "| distance band | measured LOS | simulated LOS | Δ | from the CIR | Δ | measured NLOS | measured NLOS − LOS |\n|---|---|---|---|---|---|---|---|\n",
         );
-        for ((lo, hi), m, sim, nlos) in &self.bands {
+        for ((lo, hi), m, sim, cir, nlos) in &self.bands {
             s += &format!(
-                "| {lo}–{hi} m | {m:.2} dB | {sim:.2} dB | {:+.2} dB | {nlos:.2} dB | {:+.2} dB |\n",
+                "| {lo}–{hi} m | {m:.2} dB | {sim:.2} dB | {:+.2} dB | {cir:.2} dB | {:+.2} dB | {nlos:.2} dB | {:+.2} dB |\n",
                 sim - m,
+                cir - m,
                 nlos - m
             );
         }

@@ -70,7 +70,7 @@ impl Rays {
         }
     }
 
-    fn next_gap_ns(self, rng: &mut dyn RngCore) -> f64 {
+    fn next_gap_ns<R: RngCore + ?Sized>(self, rng: &mut R) -> f64 {
         match self {
             Self::Poisson(l) => exp(l, rng),
             Self::Mixed {
@@ -89,7 +89,7 @@ impl Rays {
     }
 }
 
-fn exp(rate: f64, rng: &mut dyn RngCore) -> f64 {
+fn exp<R: RngCore + ?Sized>(rate: f64, rng: &mut R) -> f64 {
     Exp::new(rate).map_or(f64::INFINITY, |d| d.sample(rng))
 }
 
@@ -248,9 +248,9 @@ impl Environment {
 /// Where a tail's power goes: per tap as expected power (dense rays) or as single rays.
 pub trait TailSink {
     /// Expected power `p` (relative units) arriving within the tap at `tap` (dense rays).
-    fn dense(&mut self, tap: usize, p: f64, rng: &mut dyn RngCore);
+    fn dense(&mut self, tap: usize, p: f64);
     /// One ray of expected power `p` at fractional tap position `at`.
-    fn ray(&mut self, at: f64, p: f64, rng: &mut dyn RngCore);
+    fn ray(&mut self, at: f64, p: f64);
 }
 
 impl TailModel {
@@ -273,12 +273,12 @@ impl TailModel {
 
     /// Draws one realisation of the tail over `taps` taps after the direct path's tap position
     /// `direct_at`, in powers relative to the unobstructed direct path's, into `sink`.
-    pub fn draw(
+    pub fn draw<R: RngCore + ?Sized, S: TailSink + ?Sized>(
         &self,
         direct_at: f64,
         taps: usize,
-        rng: &mut dyn RngCore,
-        sink: &mut dyn TailSink,
+        rng: &mut R,
+        sink: &mut S,
     ) {
         let tap_ns = TAP_S * 1e9;
         let end_ns = (taps as f64 - direct_at) * tap_ns;
@@ -334,18 +334,30 @@ impl TailModel {
             };
             let span = (10.0 * gamma).min(end_ns - start);
             if dense {
-                // Taps whose centre lies after the cluster's start, each with the rays expected in it.
+                // Taps whose centre lies after the cluster's start, each with the rays expected in
+                // it; the exponentials advance by one tap's factor.
                 let first_tap = (direct_at + start / tap_ns).ceil().max(0.0) as usize;
-                let mut tap = first_tap;
-                while tap < taps {
-                    let tau = (tap as f64 - direct_at) * tap_ns - start;
+                let tau0 = (first_tap as f64 - direct_at) * tap_ns - start;
+                let (mut fall, fall_step) = ((-tau0 / gamma).exp(), (-tap_ns / gamma).exp());
+                let (mut rising, rise_step) = match rise {
+                    Some((gr, _, _)) => ((-tau0 / gr).exp(), (-tap_ns / gr).exp()),
+                    None => (0.0, 1.0),
+                };
+                let mut tau = tau0;
+                for tap in first_tap..taps {
                     if tau > span {
                         break;
                     }
+                    let mean = match rise {
+                        Some((_, chi, norm)) => power * (1.0 - chi * rising) * fall * norm,
+                        None => power / gamma * fall,
+                    };
                     let skip_direct = first && self.first == FirstCluster::AtDirect && tau < tap_ns;
-                    let p = mean_at(tau) * density * if skip_direct { tau / tap_ns } else { 1.0 };
-                    sink.dense(tap, p, rng);
-                    tap += 1;
+                    let p = mean * density * if skip_direct { tau / tap_ns } else { 1.0 };
+                    sink.dense(tap, p);
+                    fall *= fall_step;
+                    rising *= rise_step;
+                    tau += tap_ns;
                 }
             } else {
                 let mut tau = if first && self.first == FirstCluster::AtDirect {
@@ -354,7 +366,7 @@ impl TailModel {
                     0.0
                 };
                 while tau < span {
-                    sink.ray(direct_at + (start + tau) / tap_ns, mean_at(tau), rng);
+                    sink.ray(direct_at + (start + tau) / tap_ns, mean_at(tau));
                     tau += self.rays.next_gap_ns(rng);
                 }
             }
@@ -375,10 +387,10 @@ mod tests {
     }
 
     impl TailSink for Collect {
-        fn dense(&mut self, tap: usize, p: f64, _rng: &mut dyn RngCore) {
+        fn dense(&mut self, tap: usize, p: f64) {
             self.dense.push((tap, p));
         }
-        fn ray(&mut self, at: f64, p: f64, _rng: &mut dyn RngCore) {
+        fn ray(&mut self, at: f64, p: f64) {
             self.rays.push((at, p));
         }
     }

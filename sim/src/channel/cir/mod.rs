@@ -43,6 +43,16 @@ pub use pulse::TAP_S;
 use pulse::{HALF_WIDTH, PulseTable};
 
 use super::link_budget::Prf;
+/// The generator of an accumulator's per-tap draws (xoshiro256++, Blackman & Vigna 2021: a few times
+/// faster than the run's ChaCha8 over the ~900 draws of an exchange), seeded from the exchange's
+/// stream with [`cir_rng`].
+pub type CirRng = rand_xoshiro::Xoshiro256PlusPlus;
+
+/// A [`CirRng`] seeded by one draw of `stream`.
+pub fn cir_rng(stream: &mut dyn RngCore) -> CirRng {
+    use rand::SeedableRng;
+    CirRng::seed_from_u64(stream.next_u64())
+}
 
 /// Accumulator index of the direct path's delay.
 pub const FIRST_PATH_TAP: usize = 745;
@@ -120,16 +130,6 @@ impl CirConfig {
     pub fn tap_noise_dbm(&self) -> f64 {
         self.noise_dbm - 10.0 * (self.rxpacc as f64).log10()
     }
-
-    /// Power of a lone path whose pulse peak just reaches the threshold at the best sampling phase,
-    /// dBm: what the first-path search treats as detectable (the threshold times the noise SD per
-    /// component, over the peak tap's share of a unit-energy pulse).
-    pub fn single_path_threshold_dbm(&self, table: &PulseTable) -> f64 {
-        let (_, s) = table.stamp(0.0);
-        let peak = s[HALF_WIDTH];
-        // |h| ≥ NTM·σ with σ² = noise/2 per component: P·peak² ≥ NTM²·noise/2.
-        self.tap_noise_dbm() + 20.0 * (self.ntm / peak).log10() - 10.0 * 2f64.log10()
-    }
 }
 
 /// The level constant A of the user manual's formulas, dB.
@@ -187,6 +187,10 @@ pub struct Accumulator {
     /// before they are drawn.
     dense: Vec<f64>,
     rays: Vec<(f64, f64)>,
+    /// The dense tail's draws per tap before the pulse's band limit.
+    white: Vec<[f64; 2]>,
+    /// |h|² per tap, for the leading-edge search.
+    powers: Vec<f64>,
     /// Amplitude per √mW: N·10^(A/20).
     scale: f64,
 }
@@ -200,6 +204,8 @@ impl Default for Accumulator {
             taps: vec![[0.0; 2]; WINDOW_TAPS],
             dense: vec![0.0; WINDOW_TAPS],
             rays: Vec::new(),
+            white: vec![[0.0; 2]; WINDOW_TAPS + 2 * HALF_WIDTH],
+            powers: Vec::with_capacity(WINDOW_TAPS),
             scale: 0.0,
         }
     }
@@ -213,15 +219,15 @@ struct Sink<'a> {
 }
 
 impl environment::TailSink for Sink<'_> {
-    fn dense(&mut self, tap: usize, p: f64, _rng: &mut dyn RngCore) {
+    fn dense(&mut self, tap: usize, p: f64) {
         self.dense[tap] += p;
     }
-    fn ray(&mut self, at: f64, p: f64, _rng: &mut dyn RngCore) {
+    fn ray(&mut self, at: f64, p: f64) {
         self.rays.push((at, p));
     }
 }
 
-fn gaussian_pair(rng: &mut dyn RngCore) -> (f64, f64) {
+fn gaussian_pair(rng: &mut impl rand::Rng) -> (f64, f64) {
     let re: f64 = StandardNormal.sample(rng);
     let im: f64 = StandardNormal.sample(rng);
     (re, im)
@@ -287,7 +293,7 @@ impl Accumulator {
         direct_at: f64,
         reference_dbm: f64,
         traced_mw: f64,
-        rng: &mut dyn RngCore,
+        rng: &mut CirRng,
     ) {
         let mut sink = Sink {
             dense: &mut self.dense,
@@ -308,14 +314,38 @@ impl Accumulator {
         let multipath_mw = reference_mw * total / (first_ray + total);
         let tail_mw = (multipath_mw - traced_mw).max(0.0);
         let unit = self.scale * (tail_mw / total).sqrt();
-        // Each tap's dense rays as one complex Gaussian and each single ray Rayleigh-faded, both
-        // band-limited by the pulse.
-        for i in 0..WINDOW_TAPS {
-            let p = self.dense[i];
-            if p > 0.0 {
-                let (re, im) = gaussian_pair(rng);
-                let a = (p / 2.0).sqrt() * unit;
-                stamp(&mut self.taps, &self.pulse, i as f64, [a * re, a * im]);
+        // Each tap's dense rays as one complex Gaussian, band-limited by the pulse (one convolution);
+        // taps 60 dB under the tail's strongest are left out, far under the accumulator's floor.
+        let strongest = self.dense.iter().cloned().fold(0.0, f64::max);
+        if strongest > 0.0 {
+            // `white` holds HALF_WIDTH zero taps either side of the window.
+            let white = &mut self.white;
+            white.iter_mut().for_each(|w| *w = [0.0; 2]);
+            for (w, &p) in white[HALF_WIDTH..].iter_mut().zip(&self.dense) {
+                if p > strongest * 1e-6 {
+                    let (re, im) = gaussian_pair(rng);
+                    let a = (p / 2.0).sqrt() * unit;
+                    *w = [a * re, a * im];
+                }
+            }
+            // The kernel at phase 0 is symmetric: taps[i] += Σ_k white[i + k]·kernel[k].
+            let (_, kernel) = self.pulse.stamp(0.0);
+            let first = white.iter().position(|w| *w != [0.0; 2]).unwrap_or(0);
+            let last = white.iter().rposition(|w| *w != [0.0; 2]).unwrap_or(0);
+            // Window taps first − 2·HALF_WIDTH ..= last see a drawn tap.
+            let from = first.saturating_sub(2 * HALF_WIDTH);
+            let to = (last + 1).min(WINDOW_TAPS);
+            for (t, w) in self.taps[from..to]
+                .iter_mut()
+                .zip(white[from..].windows(2 * HALF_WIDTH + 1))
+            {
+                let (mut re, mut im) = (0.0, 0.0);
+                for (w, v) in w.iter().zip(kernel) {
+                    re += w[0] * v;
+                    im += w[1] * v;
+                }
+                t[0] += re;
+                t[1] += im;
             }
         }
         for k in 0..self.rays.len() {
@@ -328,7 +358,7 @@ impl Accumulator {
 
     /// Applies the gain control to the paths and tail added so far, then adds thermal noise of
     /// `tap_noise_dbm` per tap (before the gain) and the dynamic-range floor.
-    pub fn add_noise(&mut self, tap_noise_dbm: f64, rng: &mut dyn RngCore) {
+    pub fn add_noise(&mut self, tap_noise_dbm: f64, rng: &mut CirRng) {
         let peak2 = self
             .taps
             .iter()
@@ -355,23 +385,23 @@ impl Accumulator {
 
     /// The leading edge and the registers, as the chip computes them; `None` when no tap reaches the
     /// threshold.
-    pub fn diagnose(&self, config: &CirConfig, prf: Prf) -> Option<CirDiagnostics> {
-        let mag = |i: usize| {
-            let [re, im] = self.taps[i];
-            (re * re + im * im).sqrt()
-        };
-        let noise_power: f64 = self.taps[..NOISE_TAPS]
-            .iter()
-            .map(|[re, im]| re * re + im * im)
-            .sum();
+    pub fn diagnose(&mut self, config: &CirConfig, prf: Prf) -> Option<CirDiagnostics> {
+        self.powers.clear();
+        self.powers
+            .extend(self.taps.iter().map(|[re, im]| re * re + im * im));
+        let powers = &self.powers;
+        let mag = |i: usize| powers[i].sqrt();
+        let noise_power: f64 = powers[..NOISE_TAPS].iter().sum();
         let std_noise = (noise_power / (2.0 * NOISE_TAPS as f64)).sqrt();
         let threshold = config.ntm * std_noise;
-        let edge = (NOISE_TAPS..WINDOW_TAPS).find(|&i| mag(i) >= threshold)?;
+        let threshold2 = threshold * threshold;
+        let edge = (NOISE_TAPS..WINDOW_TAPS).find(|&i| powers[i] >= threshold2)?;
         let (below, above) = (mag(edge - 1), mag(edge));
         let fp = (edge - 1) as f64 + ((threshold - below) / (above - below)).clamp(0.0, 1.0);
         // The first local maximum after the edge: the peak of the pulse whose leading edge it is.
         let mut peak = edge;
-        while peak + 1 < WINDOW_TAPS.min(edge + PEAK_SEARCH_TAPS) && mag(peak + 1) > mag(peak) {
+        while peak + 1 < WINDOW_TAPS.min(edge + PEAK_SEARCH_TAPS) && powers[peak + 1] > powers[peak]
+        {
             peak += 1;
         }
         let peak_amplitude = mag(peak);
@@ -388,10 +418,7 @@ impl Accumulator {
             let i = base + k + 1;
             if i < WINDOW_TAPS { mag(i) } else { 0.0 }
         });
-        let energy: f64 = self.taps[base..]
-            .iter()
-            .map(|[re, im]| re * re + im * im)
-            .sum();
+        let energy: f64 = powers[base..].iter().sum();
         let fp_energy: f64 = fp_ampl.iter().map(|f| f * f).sum();
         Some(CirDiagnostics {
             fp_index: WINDOW_START as f64 + fp,
@@ -465,7 +492,10 @@ mod tests {
         for &(at, p) in paths {
             acc.add_path(at, p, 0.0);
         }
-        acc.add_noise(config().tap_noise_dbm(), &mut stream_rng(seed, 0, 0));
+        acc.add_noise(
+            config().tap_noise_dbm(),
+            &mut cir_rng(&mut stream_rng(seed, 0, 0)),
+        );
         acc
     }
 
@@ -474,7 +504,7 @@ mod tests {
     #[test]
     fn a_lone_path_reads_back_its_power() {
         let (at, p) = (32.3, -80.0);
-        let acc = accumulate(&[(at, p)], 1);
+        let mut acc = accumulate(&[(at, p)], 1);
         let d = acc.diagnose(&config(), Prf::Mhz16).unwrap();
         assert!((d.levels.rx_dbm - p).abs() < 0.3, "{:?}", d.levels);
         let sd = pulse::pulse_sd_s(499.2e6) / TAP_S;
@@ -490,15 +520,16 @@ mod tests {
         assert_eq!(d.rxpacc, 230);
     }
 
-    /// FP_INDEX is where the pulse a·exp(−(t − c)²/2σ²) crosses NTM × STD_NOISE:
-    /// t = c − σ·√(2·ln(a / threshold)), to the linear interpolation's error (on the pulse's convex
-    /// foot it crosses up to a fifth of a tap early).
+    /// FP_INDEX is where the pulse a·exp(−(t − c)²/2σ²) crosses NTM × STD_NOISE: between the two
+    /// taps around t = c − σ·√(2·ln(a / threshold)), interpolated linearly (on the pulse's convex foot
+    /// that falls up to a third of a tap early at these levels, 0.21–0.35 tap for a/threshold
+    /// 10–300), to within the noise's share.
     #[test]
     fn the_leading_edge_is_where_the_pulse_crosses_the_threshold() {
         let sd = pulse::pulse_sd_s(499.2e6) / TAP_S;
         for (seed, at) in [(1, 32.0), (2, 40.25), (3, 51.5), (4, 60.75)] {
             let p = -82.0;
-            let acc = accumulate(&[(at, p)], seed);
+            let mut acc = accumulate(&[(at, p)], seed);
             let d = acc.diagnose(&config(), Prf::Mhz16).unwrap();
             let norm: f64 = (-20..=20)
                 .map(|k| (-((at.floor() + k as f64 - at) / sd).powi(2)).exp())
@@ -506,11 +537,18 @@ mod tests {
                 .sqrt();
             let a = acc.scale * 10f64.powf(p / 20.0) / norm;
             let threshold = config().ntm * d.std_noise;
-            let expected = at - sd * (2.0 * (a / threshold).ln()).sqrt();
+            let crossing = at - sd * (2.0 * (a / threshold).ln()).sqrt();
+            let g = |t: f64| a * (-0.5 * ((t - at) / sd).powi(2)).exp();
+            let below = crossing.floor();
+            let interpolated = below + (threshold - g(below)) / (g(below + 1.0) - g(below));
             let edge = d.fp_index - WINDOW_START as f64;
             assert!(
-                (edge - expected).abs() < 0.25,
-                "{at}: edge {edge} vs {expected}"
+                (edge - interpolated).abs() < 0.1,
+                "{at}: edge {edge} vs {interpolated}"
+            );
+            assert!(
+                (edge - crossing).abs() < 0.4,
+                "{at}: edge {edge} vs {crossing}"
             );
             assert!(Accumulator::is_edge_of(&d, at));
         }
@@ -525,7 +563,7 @@ mod tests {
         assert!((relative + 21.7).abs() < 0.05, "{relative}");
         let (weak, strong) = (32.0, 42.0);
         for (below_db, found) in [(25.0, false), (15.0, true)] {
-            let acc = accumulate(&[(weak, -80.0 - below_db), (strong, -80.0)], 5);
+            let mut acc = accumulate(&[(weak, -80.0 - below_db), (strong, -80.0)], 5);
             let d = acc.diagnose(&config(), Prf::Mhz16).unwrap();
             assert_eq!(
                 Accumulator::is_edge_of(&d, weak),
@@ -544,7 +582,7 @@ mod tests {
     /// DW1000's do (Hanyang, 2–18 m: RX −79 to −81 dBm where the link budget gives −60 to −78).
     #[test]
     fn strong_responses_are_held_at_the_gain_controls_peak() {
-        let acc = accumulate(&[(32.0, -60.0)], 6);
+        let mut acc = accumulate(&[(32.0, -60.0)], 6);
         let d = acc.diagnose(&config(), Prf::Mhz16).unwrap();
         assert!(
             (d.peak_amplitude - AGC_PEAK).abs() / AGC_PEAK < 0.05,
