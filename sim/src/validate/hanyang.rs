@@ -239,8 +239,23 @@ pub fn compare(data_dir: &Path, seeds: u64) -> Result<Comparison, DataError> {
 /// in power, and from the channel impulse response), measured in NLOS, dB.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct LevelGaps {
-    /// (band, measured LOS, simulated LOS, simulated LOS from the CIR, measured NLOS).
-    pub bands: Vec<((u32, u32), f64, f64, f64, f64)>,
+    /// One row per distance band.
+    pub bands: Vec<GapBand>,
+}
+
+/// The median gaps of one distance band, dB.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct GapBand {
+    /// Distances, m.
+    pub band_m: (u32, u32),
+    /// Measured in LOS.
+    pub measured_los: f64,
+    /// Simulated in LOS, the paths summed in power.
+    pub simulated_los: f64,
+    /// Simulated in LOS, from the channel impulse response.
+    pub from_cir: f64,
+    /// Measured in NLOS.
+    pub measured_nlos: f64,
 }
 
 /// The environment class of the Hanyang static site for the CIR's tail: open ground with no
@@ -296,22 +311,24 @@ pub fn level_gaps(data_dir: &Path, seeds: u64) -> Result<LevelGaps, DataError> {
         }),
         ..ChannelConfig::default()
     };
-    exchanges(&outdoor(with_cir)?, seeds, 1, &placements, &mut |_, k, o| {
-        from_cir[band_of[k]].extend(o.levels.map(|l| l.gap_db()))
-    })?;
+    exchanges(
+        &outdoor(with_cir)?,
+        seeds,
+        1,
+        &placements,
+        &mut |_, k, o| from_cir[band_of[k]].extend(o.levels.map(|l| l.gap_db())),
+    )?;
     let median = |v: &[f64]| uwb_localize::math::median(&mut v.to_vec()).unwrap_or(f64::NAN);
     Ok(LevelGaps {
         bands: BANDS_M
             .iter()
             .enumerate()
-            .map(|(b, &band)| {
-                (
-                    band,
-                    median(&measured[0][b]),
-                    median(&simulated[b]),
-                    median(&from_cir[b]),
-                    median(&measured[1][b]),
-                )
+            .map(|(b, &band_m)| GapBand {
+                band_m,
+                measured_los: median(&measured[0][b]),
+                simulated_los: median(&simulated[b]),
+                from_cir: median(&from_cir[b]),
+                measured_nlos: median(&measured[1][b]),
             })
             .collect(),
     })
@@ -323,7 +340,14 @@ impl LevelGaps {
         let mut s = String::from(
             "| distance band | measured LOS | simulated LOS | Δ | from the CIR | Δ | measured NLOS | measured NLOS − LOS |\n|---|---|---|---|---|---|---|---|\n",
         );
-        for ((lo, hi), m, sim, cir, nlos) in &self.bands {
+        for b in &self.bands {
+            let ((lo, hi), m, sim, cir, nlos) = (
+                b.band_m,
+                b.measured_los,
+                b.simulated_los,
+                b.from_cir,
+                b.measured_nlos,
+            );
             s += &format!(
                 "| {lo}–{hi} m | {m:.2} dB | {sim:.2} dB | {:+.2} dB | {cir:.2} dB | {:+.2} dB | {nlos:.2} dB | {:+.2} dB |\n",
                 sim - m,
