@@ -413,3 +413,57 @@ fn bad_following_studies_are_refused() {
         "{e}"
     );
 }
+
+/// `merge` refuses what is not one split's complete set of slices, naming the folders: slices of
+/// different splits, a slice given twice, a missing slice, a slice still running (its runs short), and
+/// slices of different study files.
+#[test]
+fn merge_refuses_mismatched_shards() {
+    let dir = temp_dir("merge-bad");
+    let file = small_study(&dir);
+    let shard = |name: &str, k: &str| {
+        study(&file, &dir.join(name), &["--shard", k, "--jobs", "1"]).unwrap();
+        dir.join(name).to_str().unwrap().to_string()
+    };
+    let (a, b) = (shard("a", "1/2"), shard("b", "2/2"));
+    let c = shard("c", "1/3");
+    let merge = |dirs: &[&str]| {
+        let mut args = vec!["merge"];
+        args.extend_from_slice(dirs);
+        let out = dir.join("out");
+        args.extend_from_slice(&["--out", out.to_str().unwrap()]);
+        uwbsim(&args).unwrap_err()
+    };
+    let e = merge(&[&a, &c]);
+    assert!(
+        e.contains("1/2") && e.contains("1/3") && e.contains("different splits"),
+        "{e}"
+    );
+    let e = merge(&[&a, &a, &b]);
+    assert!(e.contains("both hold shard 1/2"), "{e}");
+    let e = merge(&[&b]);
+    assert!(e.contains("shard 1/2 is missing"), "{e}");
+    // A slice still running: its runs file short of its runs.
+    let runs = std::path::Path::new(&b).join("runs.jsonl");
+    let text = std::fs::read_to_string(&runs).unwrap();
+    let first = text.lines().next().unwrap();
+    std::fs::write(&runs, format!("{first}\n")).unwrap();
+    let e = merge(&[&a, &b]);
+    assert!(
+        e.contains("holds 1 of its 3 runs") && e.contains("--resume"),
+        "{e}"
+    );
+    // Another study file (another seed): refused as a different study.
+    let other = dir.join("other.toml");
+    std::fs::write(
+        &other,
+        std::fs::read_to_string(&file)
+            .unwrap()
+            .replace("seed = 5", "seed = 6"),
+    )
+    .unwrap();
+    study(&other, &dir.join("d"), &["--shard", "2/2", "--jobs", "1"]).unwrap();
+    let e = merge(&[&a, dir.join("d").to_str().unwrap()]);
+    assert!(e.contains("different studies"), "{e}");
+    assert!(!dir.join("out").join("runs.csv").exists());
+}

@@ -160,6 +160,68 @@ pub(super) fn run(args: &StudyArgs, out: &mut dyn Write) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// The folders must be the slices of one split, each once, all there and each complete.
+fn check_shards(manifests: &[(PathBuf, Manifest)]) -> anyhow::Result<()> {
+    let Some((first, m0)) = manifests.first() else {
+        return Ok(());
+    };
+    let n = m0.shard.n;
+    let mut holder: Vec<Option<&PathBuf>> = vec![None; n];
+    for (dir, m) in manifests {
+        if m.shard.n != n {
+            anyhow::bail!(
+                "merge: {} holds shard {}/{} but {} holds shard {}/{}: slices of different splits",
+                first.display(),
+                m0.shard.k,
+                n,
+                dir.display(),
+                m.shard.k,
+                m.shard.n
+            );
+        }
+        if let Some(other) = holder[m.shard.k - 1].replace(dir) {
+            anyhow::bail!(
+                "merge: {} and {} both hold shard {}/{n}",
+                other.display(),
+                dir.display(),
+                m.shard.k
+            );
+        }
+    }
+    let absent: Vec<String> = (1..=n)
+        .filter(|k| holder[k - 1].is_none())
+        .map(|k| format!("{k}/{n}"))
+        .collect();
+    if !absent.is_empty() {
+        let one = absent.len() == 1;
+        anyhow::bail!(
+            "merge: shard{} {} {} missing; nothing written",
+            if one { "" } else { "s" },
+            absent.join(", "),
+            if one { "is" } else { "are" }
+        );
+    }
+    for (dir, m) in manifests {
+        let expected = (0..m.runs).filter(|r| m.shard.holds(*r)).count();
+        let have = crate::study::execute::index_runs(&[dir.join(crate::study::execute::RUNS)])?
+            .iter()
+            .filter(|e| m.shard.holds(e.0))
+            .count();
+        if have < expected {
+            anyhow::bail!(
+                "merge: {} (shard {}/{}) holds {have} of its {expected} runs: still running, or stopped (continue it with `uwbsim study … --shard {}/{} --out {} --resume`); nothing written",
+                dir.display(),
+                m.shard.k,
+                m.shard.n,
+                m.shard.k,
+                m.shard.n,
+                dir.display()
+            );
+        }
+    }
+    Ok(())
+}
+
 pub(super) fn merge(args: &MergeArgs, out: &mut dyn Write) -> anyhow::Result<()> {
     let mut manifests: Vec<(PathBuf, Manifest)> = Vec::new();
     for d in &args.dirs {
@@ -182,6 +244,7 @@ pub(super) fn merge(args: &MergeArgs, out: &mut dyn Write) -> anyhow::Result<()>
     let Some((first_dir, manifest)) = manifests.first().cloned() else {
         anyhow::bail!("merge: give at least one folder");
     };
+    check_shards(&manifests)?;
     let study = Study::from_manifest(&manifest.study_text, &manifest.world_texts, &manifest.study)?;
     let sources: Vec<PathBuf> = manifests
         .iter()
