@@ -57,6 +57,12 @@ pub struct Material {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub struct MaterialId(pub u32);
 
+/// The ITU-R P.2040-1 coefficients [a, b, c, d] of built-in material `name` (εr' = a·f^b,
+/// σ = c·f^d, f in GHz).
+pub fn itu_coefficients(name: &str) -> Option<[f64; 4]> {
+    ITU_P2040.iter().find(|m| m.0 == name).map(|m| m.1)
+}
+
 /// ITU-R P.2040-1 Table 3 rows used as built-ins: (name, a, b, c, d, opaque, colour).
 const ITU_P2040: [(&str, [f64; 4], bool, [f32; 4]); 9] = [
     (

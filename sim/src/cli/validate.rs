@@ -98,6 +98,8 @@ pub(super) fn run(args: &ValidateArgs, out: &mut dyn Write) -> anyhow::Result<()
     writeln!(out)?;
     write!(out, "{}", crate::validate::kolakowski::markdown(&k))?;
     writeln!(out)?;
+    kolakowski_sensitivity(&data, args.seeds, &k, out)?;
+    writeln!(out)?;
     let c = crate::validate::kolakowski_cir::compare(
         &data,
         crate::validate::kolakowski::FLAT,
@@ -133,5 +135,61 @@ fn dynamic(case: &std::path::Path, seeds: u64, out: &mut dyn Write) -> anyhow::R
     writeln!(out, "{HANYANG_DATA}")?;
     writeln!(out)?;
     write!(out, "{}", c.markdown())?;
+    Ok(())
+}
+
+/// The Kolakowski excess with cited wardrobes, and its sensitivity to the hand-set furniture materials.
+fn kolakowski_sensitivity(
+    data: &std::path::Path,
+    seeds: u64,
+    base: &[crate::validate::kolakowski::LabelFigures],
+    out: &mut dyn Write,
+) -> anyhow::Result<()> {
+    use crate::validate::kolakowski::{self as k, FLAT};
+    let excess = |rows: &[k::LabelFigures], label: &str| {
+        rows.iter()
+            .find(|r| r.label == label)
+            .map_or(f64::NAN, |r| r.simulated_excess_m * 100.0)
+    };
+    let measured = |label: &str| {
+        base.iter()
+            .find(|r| r.label == label)
+            .map_or(f64::NAN, |r| r.measured_excess_m * 100.0)
+    };
+    writeln!(
+        out,
+        "The simulated excess against the furniture's materials: the wardrobes' chipboard (ITU-R P.2040) and each hand-set material's εr − 1 and loss halved and doubled"
+    )?;
+    writeln!(out)?;
+    writeln!(
+        out,
+        "| flat | NLOS excess | Δ vs measured {:+.1} cm | NDP NLOS excess | Δ vs measured {:+.1} cm |",
+        measured("NLOS"),
+        measured("NDP NLOS")
+    )?;
+    writeln!(out, "|---|---|---|---|---|")?;
+    let mut variants = vec![("as shipped".to_string(), FLAT.to_string())];
+    for material in ["chipboard", "bookcase", "mattress"] {
+        for factor in [0.5, 2.0] {
+            variants.push((
+                format!("{material} × {factor}"),
+                k::with_scaled_material(FLAT, material, factor)?,
+            ));
+        }
+    }
+    for (i, (name, text)) in variants.iter().enumerate() {
+        let rows = if i == 0 {
+            base.to_vec()
+        } else {
+            k::compare_flat(data, text, seeds)?
+        };
+        let (n, d) = (excess(&rows, "NLOS"), excess(&rows, "NDP NLOS"));
+        writeln!(
+            out,
+            "| {name} | {n:+.1} cm | {:+.0} % | {d:+.1} cm | {:+.0} % |",
+            100.0 * (n - measured("NLOS")) / measured("NLOS"),
+            100.0 * (d - measured("NDP NLOS")) / measured("NDP NLOS")
+        )?;
+    }
     Ok(())
 }

@@ -191,9 +191,18 @@ pub fn placements_by_file(dir: &Path) -> Result<LogPlacements, DataError> {
 
 /// Reads the data under `data_dir` and compares it with `seeds` simulated device sets in the flat.
 pub fn compare(data_dir: &Path, seeds: u64) -> Result<Vec<LabelFigures>, DataError> {
+    compare_flat(data_dir, FLAT, seeds)
+}
+
+/// As [`compare`], in the flat described by `flat` (a scenario's text).
+pub fn compare_flat(
+    data_dir: &Path,
+    flat: &str,
+    seeds: u64,
+) -> Result<Vec<LabelFigures>, DataError> {
     let placements = read_placements(&data_dir.join("kolakowski-uwb-cirs-2018"))?;
     let scenario = Scenario::from_text(
-        FLAT.to_string(),
+        flat.to_string(),
         Path::new("worlds/validation/kolakowski_flat.toml"),
     )
     .map_err(|e| DataError::Simulation(e.to_string()))?;
@@ -265,4 +274,41 @@ pub fn markdown(rows: &[LabelFigures]) -> String {
         );
     }
     s
+}
+
+/// The flat with furniture material `material`'s excess permittivity (εr − 1) and loss scaled by
+/// `factor`: a world material's attenuation per metre, a built-in ITU-R P.2040 material's conductivity
+/// (its coefficients a − 1 and c; the loss per metre follows σ/√εr).
+pub fn with_scaled_material(flat: &str, material: &str, factor: f64) -> Result<String, DataError> {
+    let bad = |reason: String| DataError::Simulation(format!("kolakowski flat: {reason}"));
+    let mut table: toml::Table = flat.parse().map_err(|e| bad(format!("{e}")))?;
+    let materials = table
+        .entry("materials")
+        .or_insert_with(|| toml::Value::Table(toml::Table::new()))
+        .as_table_mut()
+        .ok_or_else(|| bad("materials is not a table".into()))?;
+    match materials.get_mut(material).and_then(|m| m.as_table_mut()) {
+        Some(m) => {
+            let get = |m: &toml::Table, k: &str| {
+                m.get(k)
+                    .and_then(|v| v.as_float())
+                    .ok_or_else(|| bad(format!("{material}.{k}")))
+            };
+            let (eps, att) = (get(m, "permittivity")?, get(m, "attenuation_db_per_m")?);
+            m.insert("permittivity".into(), (1.0 + (eps - 1.0) * factor).into());
+            m.insert("attenuation_db_per_m".into(), (att * factor).into());
+        }
+        None => {
+            let [a, b, c, d] = crate::channel::materials::itu_coefficients(material)
+                .ok_or_else(|| bad(format!("no material {material}")))?;
+            let mut m = toml::Table::new();
+            let itu = [1.0 + (a - 1.0) * factor, b, c * factor, d];
+            m.insert(
+                "itu".into(),
+                toml::Value::Array(itu.map(toml::Value::from).to_vec()),
+            );
+            materials.insert(material.into(), toml::Value::Table(m));
+        }
+    }
+    toml::to_string(&table).map_err(|e| bad(format!("{e}")))
 }
