@@ -131,12 +131,7 @@ pub(super) fn run(args: &BenchArgs, out: &mut dyn Write) -> anyhow::Result<()> {
     // The same exchanges with the channel impulse response on (the world's [channel.cir], or its
     // defaults).
     let mut with_cir = scenario.clone();
-    with_cir
-        .config
-        .channel
-        .cir
-        .get_or_insert_with(Default::default)
-        .enabled = true;
+    with_cir.config.channel.enable_cir();
     let (cir_link_s, cir_cast_s) = link_and_cast_cost(&with_cir, seed, &exchanges)?;
     writeln!(
         out,

@@ -82,12 +82,7 @@ pub(super) fn seed_and_duration(
 pub(super) fn run(args: &RunArgs, out: &mut dyn Write) -> anyhow::Result<()> {
     let mut scenario = load_world(args.world.as_deref())?;
     if args.cir.is_some() {
-        scenario
-            .config
-            .channel
-            .cir
-            .get_or_insert_with(Default::default)
-            .enabled = true;
+        scenario.config.channel.enable_cir();
     }
     let (seed, duration) = seed_and_duration(&scenario, args.seed, args.duration)?;
     let specs = crate::run::select_specs(&scenario.estimator_specs(), &args.estimators)

@@ -287,6 +287,12 @@ impl ChannelConfig {
         p
     }
 
+    /// Turns the channel impulse response on, with the world's `[channel.cir]` settings or their
+    /// defaults.
+    pub fn enable_cir(&mut self) {
+        self.cir.get_or_insert_with(Default::default).enabled = true;
+    }
+
     /// Checks the values; the error names the field (relative to `channel`).
     pub fn validate(&self) -> Result<(), super::FieldError> {
         let err = |f: &str, r: String| Err(super::FieldError::new(f, r));

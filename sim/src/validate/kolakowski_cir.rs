@@ -146,12 +146,7 @@ pub fn compare(data_dir: &Path, flat: &str, seeds: u64) -> Result<Vec<LabelCir>,
         Path::new("worlds/validation/kolakowski_flat.toml"),
     )
     .map_err(|e| DataError::Simulation(e.to_string()))?;
-    scenario
-        .config
-        .channel
-        .cir
-        .get_or_insert_with(Default::default)
-        .enabled = true;
+    scenario.config.channel.enable_cir();
     let world = World::build(&scenario).map_err(|e| DataError::Simulation(e.to_string()))?;
     let mut rows = Vec::new();
     for (id, label) in LOGS {
