@@ -357,7 +357,9 @@ impl FirstPathSearch {
                 );
                 self.specular = specular;
                 match found {
-                    Ok(found) => found,
+                    Ok((path, power_dbm, levels, record)) => {
+                        (path, power_dbm, levels, Some(record))
+                    }
                     Err(()) => {
                         return Err(Lost {
                             power_dbm,
@@ -410,7 +412,7 @@ impl FirstPathSearch {
         los: bool,
         wavelength_m: f64,
         rng: &mut dyn RngCore,
-    ) -> Result<(Candidate, f64, SignalLevels, Option<CirRecord>), ()> {
+    ) -> Result<(Candidate, f64, SignalLevels, CirRecord), ()> {
         let budget = &params.link_budget;
         let acc = &mut self.accumulator;
         acc.start(budget.channel.bandwidth_hz(), budget.prf, cfg.rxpacc);
@@ -445,12 +447,12 @@ impl FirstPathSearch {
         }
         let taken = specular
             .iter()
-            .filter(|(c, _)| Accumulator::is_edge_of(&d, at(c)))
+            .filter(|(c, _)| d.is_edge_of(at(c)))
             .min_by(|x, y| x.0.arrival_m().total_cmp(&y.0.arrival_m()));
         let (path, power) = match taken {
             Some((c, p)) => (c.clone(), *p),
             None => {
-                let excess_m = (Accumulator::peak_position(&d) - direct_at).max(0.0)
+                let excess_m = (d.peak_position() - direct_at).max(0.0)
                     * super::twr::SPEED_OF_LIGHT
                     * super::cir::TAP_S;
                 let c = Candidate {
@@ -462,7 +464,7 @@ impl FirstPathSearch {
             }
         };
         let record = acc.record(d);
-        Ok((path, power, d.levels, Some(record)))
+        Ok((path, power, d.levels, record))
     }
 
     /// Materials of the opaque objects on the direct path `a → t` (for a lost link's record).

@@ -52,13 +52,19 @@ fn median(v: &mut [f64]) -> f64 {
     uwb_localize::math::median(v).unwrap_or(f64::NAN)
 }
 
-/// `location,x,y` rows of `results/NAME` under `dir`.
-fn read_locations(dir: &Path, name: &str) -> Result<BTreeMap<String, [f64; 2]>, DataError> {
+/// `results/NAME` under `dir`: its path and its text.
+fn read_results(dir: &Path, name: &str) -> Result<(std::path::PathBuf, String), DataError> {
     let f = dir.join("results").join(name);
     let t = std::fs::read_to_string(&f).map_err(|source| DataError::Read {
         file: f.clone(),
         source,
     })?;
+    Ok((f, t))
+}
+
+/// `location,x,y` rows of `results/NAME` under `dir`.
+fn read_locations(dir: &Path, name: &str) -> Result<BTreeMap<String, [f64; 2]>, DataError> {
+    let (f, t) = read_results(dir, name)?;
     t.lines()
         .enumerate()
         .skip(1)
@@ -156,11 +162,7 @@ pub type LogPlacements = BTreeMap<u32, ([f64; 2], [f64; 2])>;
 pub fn placements_by_file(dir: &Path) -> Result<LogPlacements, DataError> {
     let anchors = read_locations(dir, "anchors.csv")?;
     let tags = read_locations(dir, "tags.csv")?;
-    let f = dir.join("results").join("pairs.csv");
-    let t = std::fs::read_to_string(&f).map_err(|source| DataError::Read {
-        file: f.clone(),
-        source,
-    })?;
+    let (f, t) = read_results(dir, "pairs.csv")?;
     t.lines()
         .enumerate()
         .skip(1)

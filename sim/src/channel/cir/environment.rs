@@ -260,12 +260,6 @@ impl TailModel {
         self.rays.mean_gap_ns() <= 2.0 * TAP_S * 1e9
     }
 
-    /// The decay of the first cluster's rays, ns: what a unit-power cluster's first ray is scaled by
-    /// (its mean power 1/γ), so that the first ray has unit power.
-    fn reference_decay(&self) -> f64 {
-        self.ray_decay
-    }
-
     /// True for the line-of-sight sets, whose first ray is the direct path.
     pub fn starts_with_the_direct_path(&self) -> bool {
         self.first == FirstCluster::AtDirect
@@ -289,7 +283,9 @@ impl TailModel {
                 .map_or(1.0, |d: Poisson<f64>| d.sample(rng))
                 .max(1.0) as usize
         };
-        let scale = self.reference_decay();
+        // A ray's mean power is its cluster's over γ: scaled by γ₀, the first ray of a unit cluster at
+        // the direct path has unit power.
+        let scale = self.ray_decay;
         let mut start = match self.first {
             FirstCluster::Delayed => exp(self.cluster_rate, rng),
             _ => 0.0,

@@ -167,6 +167,20 @@ pub struct CirDiagnostics {
     pub levels: SignalLevels,
 }
 
+impl CirDiagnostics {
+    /// Window position of the peak the leading edge rises to.
+    pub fn peak_position(&self) -> f64 {
+        self.peak_index - WINDOW_START as f64
+    }
+
+    /// True when a path whose pulse is centred at window position `at` may be the one the edge
+    /// belongs to: its centre lies within the lead of a pulse's threshold crossing after the edge.
+    pub fn is_edge_of(&self, at: f64) -> bool {
+        let edge = self.fp_index - WINDOW_START as f64;
+        (edge - EDGE_LAG_TAPS..=edge + EDGE_LEAD_TAPS).contains(&at)
+    }
+}
+
 /// One exchange's accumulator window and its diagnostics.
 #[derive(Debug, Clone, PartialEq)]
 pub struct CirRecord {
@@ -258,11 +272,6 @@ impl Accumulator {
         self.dense.iter_mut().for_each(|p| *p = 0.0);
         self.rays.clear();
         self.scale = rxpacc as f64 * 10f64.powf(level_constant_db(prf) / 20.0);
-    }
-
-    /// The pulse table in use.
-    pub fn pulse(&self) -> &PulseTable {
-        &self.pulse
     }
 
     /// Window position (fractional taps) of a path `excess_m` longer (electrically) than the direct
@@ -435,11 +444,6 @@ impl Accumulator {
         })
     }
 
-    /// Window position of the peak the leading edge of `d` rises to.
-    pub fn peak_position(d: &CirDiagnostics) -> f64 {
-        d.peak_index - WINDOW_START as f64
-    }
-
     /// The window's taps, for a record.
     pub fn record(&self, diagnostics: CirDiagnostics) -> CirRecord {
         CirRecord {
@@ -450,13 +454,6 @@ impl Accumulator {
                 .map(|[re, im]| [*re as f32, *im as f32])
                 .collect(),
         }
-    }
-
-    /// True when a path whose pulse is centred at window position `at` may be the one the edge of `d`
-    /// belongs to: its centre lies within the lead of a pulse's threshold crossing after the edge.
-    pub fn is_edge_of(d: &CirDiagnostics, at: f64) -> bool {
-        let edge = d.fp_index - WINDOW_START as f64;
-        (edge - EDGE_LAG_TAPS..=edge + EDGE_LEAD_TAPS).contains(&at)
     }
 }
 
@@ -550,7 +547,7 @@ mod tests {
                 (edge - crossing).abs() < 0.4,
                 "{at}: edge {edge} vs {crossing}"
             );
-            assert!(Accumulator::is_edge_of(&d, at));
+            assert!(d.is_edge_of(at));
         }
     }
 
@@ -565,16 +562,8 @@ mod tests {
         for (below_db, found) in [(25.0, false), (15.0, true)] {
             let mut acc = accumulate(&[(weak, -80.0 - below_db), (strong, -80.0)], 5);
             let d = acc.diagnose(&config(), Prf::Mhz16).unwrap();
-            assert_eq!(
-                Accumulator::is_edge_of(&d, weak),
-                found,
-                "{below_db} dB: {d:?}"
-            );
-            assert_eq!(
-                Accumulator::is_edge_of(&d, strong),
-                !found,
-                "{below_db} dB: {d:?}"
-            );
+            assert_eq!(d.is_edge_of(weak), found, "{below_db} dB: {d:?}");
+            assert_eq!(d.is_edge_of(strong), !found, "{below_db} dB: {d:?}");
         }
     }
 

@@ -84,18 +84,30 @@ mod tests {
         assert!((pulse(1e-9, 1e-9) - (-0.5f64).exp()).abs() < 1e-15);
     }
 
+    /// A stamp is the sampled pulse over √(Σ samples²), and for a Gaussian of σ ≈ 0.97 taps that sum is
+    /// √π·σ/Ts whatever the phase (Poisson summation: the first alias term is e^(−π²σ²/Ts²) ≈ 1e-4), so
+    /// every stamp value is exp(−(k − φ)²/2σ²)/(π^(1/4)·√(σ/Ts)) to 1e-4 of the peak, and none of the
+    /// pulse's energy is lost beyond ±HALF_WIDTH taps.
     #[test]
-    fn every_stamp_carries_unit_energy_and_peaks_at_its_centre() {
+    fn every_stamp_is_the_sampled_pulse_at_its_phase() {
         let table = PulseTable::new(499.2e6);
-        let (first, s) = table.stamp(10.0);
-        assert_eq!(first, 10 - HALF_WIDTH as isize);
+        let sd = pulse_sd_s(499.2e6) / TAP_S;
+        let norm = std::f64::consts::PI.powf(0.25) * sd.sqrt();
         for k in 0..PHASES {
-            let (_, s) = table.stamp(3.0 + k as f64 / PHASES as f64);
-            let e: f64 = s.iter().map(|v| v * v).sum();
-            assert!((e - 1.0).abs() < 1e-12);
+            let phase = k as f64 / PHASES as f64;
+            let (first, s) = table.stamp(10.0 + phase);
+            assert_eq!(first, 10 - HALF_WIDTH as isize);
+            for (i, v) in s.iter().enumerate() {
+                let t = i as f64 - HALF_WIDTH as f64 - phase;
+                let expected = (-0.5 * (t / sd).powi(2)).exp() / norm;
+                assert!(
+                    (v - expected).abs() < 1e-4,
+                    "phase {phase}, tap {i}: {v} vs {expected}"
+                );
+            }
         }
-        let max = s.iter().cloned().fold(f64::MIN, f64::max);
-        assert_eq!(max, s[HALF_WIDTH]);
+        // A centre that rounds up to the next tap takes that tap's phase-0 stamp.
+        assert_eq!(table.stamp(3.999).0, 4 - HALF_WIDTH as isize);
     }
 
     /// The leading edge against the DW1000's own: the median magnitude one, two and three taps before
