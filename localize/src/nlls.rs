@@ -257,10 +257,13 @@ impl NonlinearLs {
         }
     }
 
-    /// Anchor `i`'s range `r`, less its bias at `at` when asked and a correction is set.
-    fn range(&self, i: usize, r: Real, at: Option<&Point3>) -> Real {
+    /// Anchor `i`'s range `r` in `frame`, less its bias at `at` and at its levels when asked and a
+    /// correction is set.
+    fn range(&self, frame: &RangeFrame, i: usize, r: Real, at: Option<&Point3>) -> Real {
         match (&self.correction, at) {
-            (Some(c), Some(p)) => (r - c.bias(i, p)).max(0.0),
+            (Some(c), Some(p)) => {
+                (r - c.bias(i, p) - c.level_bias(frame.levels_of(i).as_ref())).max(0.0)
+            }
             _ => r,
         }
     }
@@ -285,7 +288,7 @@ impl NonlinearLs {
                 terms[n] = Term {
                     anchor: SVector::<Real, 2>::new(a.x, a.y),
                     fixed_sq: dz * dz,
-                    range: self.range(i, r, corrected_at.as_ref()),
+                    range: self.range(frame, i, r, corrected_at.as_ref()),
                 };
                 n += 1;
             }
@@ -335,7 +338,7 @@ impl NonlinearLs {
                 r.map(|range| Term {
                     anchor: a.coords,
                     fixed_sq: 0.0,
-                    range: self.range(i, range, corrected_at.as_ref()),
+                    range: self.range(frame, i, range, corrected_at.as_ref()),
                 })
             })
             .collect();

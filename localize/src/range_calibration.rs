@@ -35,8 +35,9 @@
 //! calibrated anchor at its position (within [`POSITION_TOLERANCE_M`]), so a log that numbers the same
 //! anchors differently is still corrected right, and a layout it was not fitted for is refused.
 
+use crate::level_bias::RangeBiasTable;
 use crate::math::{Point3, Real, median};
-use crate::{AnchorLayout, LocalizeError, RangeFrame};
+use crate::{AnchorLayout, LocalizeError, RangeFrame, SignalLevels};
 
 /// Most distance nodes of a table.
 pub const MAX_DISTANCE_NODES: usize = 6;
@@ -65,10 +66,13 @@ pub struct RangeSample {
     pub tag: Point3,
     /// Measured range, m.
     pub range: Real,
+    /// The range's first-path level FP_POWER, dBm, where the source reports it: with
+    /// [`FitOptions::level_bias`] the level's bias is removed before the fit.
+    pub fp_level_dbm: Option<Real>,
 }
 
 /// How a calibration is fitted; the defaults are documented per field.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct FitOptions {
     /// Bearing nodes around each anchor. Default 16 (22.5°): the antenna pattern varies over tens of
     /// degrees, and a walk in 8–16 directions fills them.
@@ -80,6 +84,10 @@ pub struct FitOptions {
     pub smoothing: Real,
     /// Samples further than this many robust SDs from the fit are outliers. Default 3.
     pub outlier_sigma: Real,
+    /// The ranging chip's bias against the first-path level ([`crate::level_bias`]), when its ranges
+    /// come uncorrected: removed from every sample that has a level before the fit, kept in the
+    /// calibration and removed from every later range by its own level. Default none.
+    pub level_bias: Option<RangeBiasTable>,
 }
 
 impl Default for FitOptions {
@@ -88,6 +96,7 @@ impl Default for FitOptions {
             nodes: 16,
             smoothing: 1.0,
             outlier_sigma: 3.0,
+            level_bias: None,
         }
     }
 }
@@ -247,6 +256,13 @@ pub struct RangeCalibration {
     /// is the facing against the bearing of the person's centre, which is this far from the tag.
     #[cfg_attr(feature = "serde", serde(default))]
     pub tag_offset_m: [Real; 2],
+    /// The chip's bias against the first-path level that was removed from the samples before the fit
+    /// and is removed from every corrected range by its own level (none: the tables hold all of it).
+    #[cfg_attr(
+        feature = "serde",
+        serde(default, skip_serializing_if = "Option::is_none")
+    )]
+    pub level_bias: Option<RangeBiasTable>,
 }
 
 /// The anchors' biases with the person turned by `relative_heading_deg` from facing away.
@@ -271,6 +287,8 @@ struct RangeCalibrationFile {
     turned: Vec<TurnedTable>,
     #[serde(default)]
     tag_offset_m: [Real; 2],
+    #[serde(default)]
+    level_bias: Option<RangeBiasTable>,
 }
 
 #[cfg(feature = "serde")]
@@ -282,6 +300,7 @@ impl TryFrom<RangeCalibrationFile> for RangeCalibration {
             anchors: file.anchors,
             turned: file.turned,
             tag_offset_m: file.tag_offset_m,
+            level_bias: file.level_bias,
         };
         c.validate()?;
         Ok(c)
@@ -326,6 +345,7 @@ impl RangeCalibration {
             anchors,
             turned,
             tag_offset_m,
+            level_bias: options.level_bias.clone(),
         };
         c.validate()?;
         Ok(c)
@@ -357,10 +377,13 @@ impl RangeCalibration {
                     ),
                 ));
             }
-            if !(s.range.is_finite() && s.tag.coords.iter().all(|v| v.is_finite())) {
+            if !(s.range.is_finite()
+                && s.tag.coords.iter().all(|v| v.is_finite())
+                && s.fp_level_dbm.is_none_or(Real::is_finite))
+            {
                 return Err(LocalizeError::invalid(
                     "range samples",
-                    format!("sample {j} has a non-finite range or position"),
+                    format!("sample {j} has a non-finite range, position or level"),
                 ));
             }
         }
@@ -372,7 +395,12 @@ impl RangeCalibration {
                 let own: Vec<(Point3, Real)> = samples
                     .iter()
                     .filter(|s| s.anchor == i)
-                    .map(|s| (s.tag, s.range))
+                    .map(|s| {
+                        (
+                            s.tag,
+                            s.range - level_bias_m(&options.level_bias, s.fp_level_dbm),
+                        )
+                    })
                     .collect();
                 fit_anchor(i, a, &own, options)
             })
@@ -471,6 +499,7 @@ impl RangeCalibration {
             tables,
             facing_away,
             tag_offset: self.tag_offset_m,
+            level_bias: self.level_bias.clone(),
         })
     }
 }
@@ -651,9 +680,26 @@ pub struct RangeCorrection {
     facing_away: usize,
     /// The tag's place on the person, (forward, left) m.
     tag_offset: [Real; 2],
+    /// The chip's bias against the first-path level, removed by each range's own level.
+    level_bias: Option<RangeBiasTable>,
+}
+
+/// The bias `table` gives a range of first-path level `fp_dbm` (0 without either).
+fn level_bias_m(table: &Option<RangeBiasTable>, fp_dbm: Option<Real>) -> Real {
+    match (table, fp_dbm) {
+        (Some(t), Some(fp)) if fp.is_finite() => t.bias_m(fp),
+        _ => 0.0,
+    }
 }
 
 impl RangeCorrection {
+    /// The part of a range's bias its levels tell, m: the chip's bias at its first-path level when
+    /// the calibration removes it (0 otherwise, or without levels). Add it to [`Self::bias`] or
+    /// [`Self::bias_facing`], which depend on where the tag is.
+    pub fn level_bias(&self, levels: Option<&SignalLevels>) -> Real {
+        level_bias_m(&self.level_bias, levels.map(|l| l.fp_dbm))
+    }
+
     /// The bias of anchor `i`'s range to a tag at `tag` (robot frame), m, the person facing away.
     pub fn bias(&self, i: usize, tag: &Point3) -> Real {
         self.tables[self.facing_away].1[i].bias_at(tag)
@@ -690,8 +736,8 @@ impl RangeCorrection {
         (1.0 - w) * a[i].bias_at(tag) + w * b[i].bias_at(tag)
     }
 
-    /// `frame`'s ranges less their biases at the tag position `guess`, into `out` (whose buffers are
-    /// reused); a range that would turn negative is clamped at zero.
+    /// `frame`'s ranges less their biases at the tag position `guess` and at their levels, into `out`
+    /// (whose buffers are reused); a range that would turn negative is clamped at zero.
     pub fn correct_into(&self, frame: &RangeFrame, guess: &Point3, out: &mut RangeFrame) {
         // Field by field: a derived `clone_from` would allocate anew.
         out.t = frame.t;
@@ -701,7 +747,10 @@ impl RangeCorrection {
         out.ranges
             .extend(frame.ranges.iter().enumerate().map(|(i, r)| {
                 r.map(|v| match self.tables[self.facing_away].1.get(i) {
-                    Some(b) => (v - b.bias_at(guess)).max(0.0),
+                    Some(b) => {
+                        (v - b.bias_at(guess) - self.level_bias(frame.levels_of(i).as_ref()))
+                            .max(0.0)
+                    }
                     None => v,
                 })
             }));

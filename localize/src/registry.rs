@@ -84,6 +84,8 @@ const NLLS_PARAMS: &[&str] = &["range_sd_m", "max_dop", "max_iterations", RANGE_
 
 const EKF_PARAMS: &[&str] = &[
     "accel_psd",
+    "slow_accel_psd",
+    "slow_sojourn_s",
     "steady_accel_psd",
     "steady_sojourn_s",
     "manoeuvre_sojourn_s",
@@ -339,6 +341,8 @@ fn ekf_params(spec: &EstimatorSpec) -> Result<(EkfParams, bool), LocalizeError> 
     let mut corrected = true;
     r.flag(RANGE_CALIBRATION, &mut corrected)?;
     r.number("accel_psd", &mut p.accel_psd)?;
+    r.number("slow_accel_psd", &mut p.slow_accel_psd)?;
+    r.number("slow_sojourn_s", &mut p.slow_sojourn_s)?;
     r.number("steady_accel_psd", &mut p.steady_accel_psd)?;
     r.number("steady_sojourn_s", &mut p.steady_sojourn_s)?;
     r.number("manoeuvre_sojourn_s", &mut p.manoeuvre_sojourn_s)?;

@@ -48,6 +48,7 @@ fn walk(layout: &AnchorLayout, cycles: usize, sd: f64, rng: &mut ChaCha8Rng) -> 
                         anchor: i,
                         tag,
                         range,
+                        fp_level_dbm: None,
                     });
                 }
             }

@@ -17,15 +17,16 @@
 //!   σ_i = σ (1 + max(0, RX−FP − 6 dB) / 4 dB)    NLOS likelihood from the DW1000's levels (APS006)
 //! ```
 //!
-//! Two motion modes run as an interacting multiple model (IMM; Blom & Bar-Shalom, "The interacting
+//! Three motion modes run as an interacting multiple model (IMM; Blom & Bar-Shalom, "The interacting
 //! multiple model algorithm for systems with Markovian switching coefficients", IEEE Trans. Autom.
-//! Control 33(8), 1988; Bar-Shalom et al. 2001, §11.6): a steady walk (q = `steady_accel_psd`) and a
-//! manoeuvre (q = `accel_psd`), switching as a Markov chain with mean sojourns `steady_sojourn_s` and
-//! `manoeuvre_sojourn_s`. Before
-//! each range's prediction the modes' estimates are mixed by their switching probabilities; each mode
-//! updates with the range and is weighted by its innovation's likelihood N(ν; 0, S); the estimate is
-//! the weighted mixture (its covariance including the spread of the modes). A slow target is then
-//! smoothed as a steady walk and a turn is followed as a manoeuvre, with one set of parameters.
+//! Control 33(8), 1988; Bar-Shalom et al. 2001, §11.6): a person standing or creeping
+//! (q = `slow_accel_psd`), a steady walk (q = `steady_accel_psd`) and a manoeuvre (q = `accel_psd`),
+//! switching as a Markov chain with mean sojourns `slow_sojourn_s`, `steady_sojourn_s` and
+//! `manoeuvre_sojourn_s`. Before each range's prediction the modes' estimates are mixed by their
+//! switching probabilities; each mode updates with the range and is weighted by its innovation's
+//! likelihood N(ν; 0, S); the estimate is the weighted mixture (its covariance including the spread
+//! of the modes). A slow target is then smoothed over seconds, a walk over a fraction of one, and a
+//! turn is followed as a manoeuvre, with one set of parameters.
 //!
 //! Ranges are processed in the order of their exchange times, each after a prediction to its time, so
 //! the motion between the exchanges of one cycle is not smeared into one instant. The filter starts
@@ -36,6 +37,7 @@ mod params;
 mod smoother;
 
 pub use params::EkfParams;
+use params::MAX_MODES;
 pub use smoother::{RtsSmoother, Smoother};
 
 use nalgebra::{DMatrix, DVector, Matrix4, Vector2, Vector4};
@@ -43,7 +45,7 @@ use nalgebra::{DMatrix, DVector, Matrix4, Vector2, Vector4};
 use crate::math::{Matrix2, Point3, Real};
 use crate::nlls::{NllsParams, NonlinearLs};
 use crate::range_calibration::RangeCorrection;
-use crate::{AnchorLayout, Estimate, Estimator, LocalizeError, Odometry, RangeFrame};
+use crate::{AnchorLayout, Estimate, Estimator, LocalizeError, Odometry, RangeFrame, SignalLevels};
 
 /// Slack on time order, s: stamps that round differently may run a nanosecond backwards.
 const TIME_TOLERANCE_S: Real = 1e-6;
@@ -103,9 +105,9 @@ pub struct RangeEkf {
     /// Index in `history` of each frame's final step (`None`: the frame gave no estimate).
     frame_steps: Vec<Option<usize>>,
     scratch_ph: DVector<Real>,
-    /// Scratch of the IMM mixing: the modes' state and covariance differences.
-    mix_d: DVector<Real>,
-    mix_diff: DMatrix<Real>,
+    /// Scratch of the IMM mixing: each mode's mixed state and covariance.
+    mix_x: Vec<DVector<Real>>,
+    mix_p: Vec<DMatrix<Real>>,
 }
 
 impl RangeEkf {
@@ -141,8 +143,8 @@ impl RangeEkf {
             correction: None,
             frame_steps: Vec::new(),
             scratch_ph: DVector::zeros(n),
-            mix_d: DVector::zeros(n),
-            mix_diff: DMatrix::zeros(n, n),
+            mix_x: Vec::new(),
+            mix_p: Vec::new(),
         })
     }
 
@@ -159,16 +161,8 @@ impl RangeEkf {
     pub(crate) fn recording(mut self) -> Self {
         self.history = Some(Vec::new());
         self.params.steady_accel_psd = 0.0;
+        self.params.slow_accel_psd = 0.0;
         self
-    }
-
-    /// The acceleration PSDs of the motion modes.
-    fn mode_psds(&self) -> Vec<Real> {
-        if self.params.steady_accel_psd > 0.0 {
-            vec![self.params.steady_accel_psd, self.params.accel_psd]
-        } else {
-            vec![self.params.accel_psd]
-        }
     }
 
     /// The mixture of the modes: mean and covariance.
@@ -190,51 +184,67 @@ impl RangeEkf {
     }
 
     /// IMM mixing over `dt`: each mode starts its prediction from the mixture of the modes weighted
-    /// by the probability that the chain was in each of them, given that it is in this one now.
+    /// by the probability that the chain was in each of them, given that it is in this one now
+    /// (Bar-Shalom et al. 2001, §11.6.6, step 1).
     fn mix(&mut self, dt: Real) {
-        let sojourn = [
-            self.params.steady_sojourn_s,
-            self.params.manoeuvre_sojourn_s,
-        ];
+        let sojourns = self.params.mode_sojourns();
         let Some(modes) = self.state.as_mut() else {
             return;
         };
-        if modes.len() != 2 || !(dt > 0.0) {
+        let k = modes.len();
+        if k < 2 || !(dt > 0.0) {
             return;
         }
-        // Mode i is left at rate 1/τ_i: it stays over dt with probability e^(−dt/τ_i).
-        let stay = sojourn.map(|tau| (-dt / tau).exp());
-        let to = |i: usize, j: usize| if i == j { stay[i] } else { 1.0 - stay[i] };
-        let prior = [modes[0].weight, modes[1].weight];
-        // c_j: probability of mode j after the switch; β_j: of those, the share that came from mode 1.
-        let c = [
-            to(0, 0) * prior[0] + to(1, 0) * prior[1],
-            to(0, 1) * prior[0] + to(1, 1) * prior[1],
-        ];
-        let beta = [to(1, 0) * prior[1] / c[0], to(1, 1) * prior[1] / c[1]];
-        // Two components, weights (1 − β, β): mean x0 + β d, covariance P0 + β (P1 − P0)
-        // + β (1 − β) d dᵀ, with d = x1 − x0. In place, through two scratch buffers.
-        let (first, second) = modes.split_at_mut(1);
-        let (m0, m1) = (&mut first[0], &mut second[0]);
-        let n = m0.x.len();
-        let (d, diff) = (&mut self.mix_d, &mut self.mix_diff);
-        d.copy_from(&m1.x);
-        *d -= &m0.x;
-        diff.copy_from(&m1.p);
-        *diff -= &m0.p;
-        for (m, beta, from_first) in [(m0, beta[0], true), (m1, beta[1], false)] {
-            // From mode 0 the step is +β toward mode 1; from mode 1 it is −(1 − β) back toward 0.
-            let step = if from_first { beta } else { beta - 1.0 };
-            let spread = beta * (1.0 - beta);
-            for i in 0..n {
-                m.x[i] += step * d[i];
-                for j in 0..n {
-                    m.p[(i, j)] += step * diff[(i, j)] + spread * d[i] * d[j];
+        // Mode i is left at rate 1/τ_i, to each other mode alike: over dt it stays with probability
+        // e^(−dt/τ_i). The chain's stationary probabilities are then τ_i / Σ τ.
+        let mut to = [[0.0; MAX_MODES]; MAX_MODES];
+        for (i, row) in to.iter_mut().enumerate().take(k) {
+            let stay = (-dt / sojourns[i]).exp();
+            for (j, p) in row.iter_mut().enumerate().take(k) {
+                *p = if i == j {
+                    stay
+                } else {
+                    (1.0 - stay) / (k - 1) as Real
+                };
+            }
+        }
+        let (xs, ps) = (&mut self.mix_x, &mut self.mix_p);
+        let mut c = [0.0; MAX_MODES];
+        for j in 0..k {
+            c[j] = (0..k).map(|i| to[i][j] * modes[i].weight).sum();
+            let share = |i: usize| {
+                if c[j] > 0.0 {
+                    to[i][j] * modes[i].weight / c[j]
+                } else {
+                    Real::from(u8::from(i == j))
+                }
+            };
+            let (x, p) = (&mut xs[j], &mut ps[j]);
+            x.fill(0.0);
+            for (i, m) in modes.iter().enumerate() {
+                x.axpy(share(i), &m.x, 1.0);
+            }
+            p.fill(0.0);
+            for (i, m) in modes.iter().enumerate() {
+                let w = share(i);
+                if w == 0.0 {
+                    continue;
+                }
+                p.zip_apply(&m.p, |a, b| *a += w * b);
+                let n = x.len();
+                for r in 0..n {
+                    let dr = m.x[r] - x[r];
+                    for col in 0..n {
+                        p[(r, col)] += w * dr * (m.x[col] - x[col]);
+                    }
                 }
             }
         }
-        modes[0].weight = c[0];
-        modes[1].weight = c[1];
+        for (j, m) in modes.iter_mut().enumerate() {
+            std::mem::swap(&mut m.x, &mut xs[j]);
+            std::mem::swap(&mut m.p, &mut ps[j]);
+            m.weight = c[j];
+        }
     }
 
     /// The parameters.
@@ -247,8 +257,8 @@ impl RangeEkf {
         &self.verdicts
     }
 
-    /// The probabilities of the motion modes, steady first then manoeuvre (one entry with a single
-    /// mode; empty before the first fix).
+    /// The probabilities of the motion modes, quietest first: slow, steady, manoeuvre, less those
+    /// turned off (one entry with a single mode; empty before the first fix).
     pub fn mode_probabilities(&self) -> Vec<Real> {
         self.state
             .as_ref()
@@ -309,24 +319,22 @@ impl RangeEkf {
             });
         }
         // The modes start at the chain's stationary probabilities, τ_i / Σ τ.
-        let psds = self.mode_psds();
-        let sojourn = [
-            self.params.steady_sojourn_s,
-            self.params.manoeuvre_sojourn_s,
-        ];
-        let total: Real = sojourn.iter().sum();
-        let single = psds.len() == 1;
+        let psds = self.params.mode_psds();
+        let sojourns = self.params.mode_sojourns();
+        let total: Real = sojourns.iter().sum();
         self.state = Some(
-            psds.into_iter()
-                .zip(sojourn)
-                .map(|(accel_psd, tau)| Mode {
+            psds.iter()
+                .zip(&sojourns)
+                .map(|(&accel_psd, &tau)| Mode {
                     x: x.clone(),
                     p: p.clone(),
                     accel_psd,
-                    weight: if single { 1.0 } else { tau / total },
+                    weight: tau / total,
                 })
                 .collect(),
         );
+        self.mix_x = vec![x.clone(); psds.len()];
+        self.mix_p = vec![p.clone(); psds.len()];
         self.t = frame.t;
         self.last_accepted = frame.t;
         self.recent = 0;
@@ -387,7 +395,8 @@ impl RangeEkf {
     }
 
     /// Updates with anchor `i`'s range `r`; the verdict (of the mode most probable before it).
-    fn update(&mut self, i: usize, r: Real, gap_db: Option<Real>) -> RangeVerdict {
+    fn update(&mut self, i: usize, r: Real, levels: Option<SignalLevels>) -> RangeVerdict {
+        let gap_db = levels.map(|l| l.gap_db());
         let params = self.params;
         let a = self.layout.anchors()[i];
         let nlos = gap_db.map_or(1.0, |g| {
@@ -399,6 +408,10 @@ impl RangeEkf {
             ((g - params.nlos_gap_db) / params.nlos_scale_db).clamp(0.0, 1.0)
         });
         let long_sd = nlos_weight * params.nlos_excess_m;
+        let level_bias = self
+            .correction
+            .as_ref()
+            .map_or(0.0, |c| c.level_bias(levels.as_ref()));
         let Some(modes) = self.state.as_mut() else {
             return RangeVerdict::Rejected;
         };
@@ -410,7 +423,7 @@ impl RangeEkf {
         for (j, m) in modes.iter_mut().enumerate() {
             let bias = self.correction.as_ref().map_or(0.0, |c| {
                 let tag = Point3::new(m.x[0], m.x[1], self.tag_height);
-                c.bias_facing(i, &tag, facing(&m.x))
+                c.bias_facing(i, &tag, facing(&m.x)) + level_bias
             });
             let (v, likelihood) = update_mode(
                 m,
@@ -512,7 +525,7 @@ impl RangeEkf {
         for &(t, i) in order.iter() {
             let Some(r) = frame.ranges[i] else { continue };
             self.predict(t.max(self.t));
-            let verdict = self.update(i, r, frame.levels_of(i).map(|l| l.gap_db()));
+            let verdict = self.update(i, r, frame.levels_of(i));
             self.verdicts[i] = Some(verdict);
             let rejected = verdict == RangeVerdict::Rejected;
             if !rejected {

@@ -13,7 +13,14 @@ pub struct EkfParams {
     /// manoeuvre mode, m²/s³. Default 1.0: a walking person changes speed by about 1 m/s within a
     /// second (turns, stops).
     pub accel_psd: Real,
-    /// The same in the steady mode of the IMM, m²/s³; 0 runs one mode only (`accel_psd`). Default
+    /// The same in the slow mode of the IMM (a person standing, shuffling or creeping), m²/s³; 0
+    /// turns the mode off. Default 0.01: standing or creeping, a person's speed wanders by about
+    /// 0.1 m/s over a second, a tenth of the steady walk's PSD as that is of the manoeuvre's.
+    pub slow_accel_psd: Real,
+    /// Mean time the target stays slow, s. Default 5 s: a person who stops stands for seconds.
+    pub slow_sojourn_s: Real,
+    /// The same in the steady mode of the IMM, m²/s³; 0 turns the mode off (with the slow mode off
+    /// too, one mode runs, `accel_psd`). Default
     /// 0.1: at a steady pace a walker's speed wanders by about 0.3 m/s over a second (a tenth of the
     /// manoeuvre's PSD). Of 0.001, 0.003, 0.01, 0.03 and 0.1 it is the one under which the filter's
     /// RMSE on the Hanyang LOS log stays furthest inside 0.55 m (lower values smooth a slow target
@@ -80,6 +87,8 @@ impl Default for EkfParams {
     fn default() -> Self {
         Self {
             accel_psd: 1.0,
+            slow_accel_psd: 0.0,
+            slow_sojourn_s: 5.0,
             steady_accel_psd: 0.1,
             steady_sojourn_s: 5.0,
             manoeuvre_sojourn_s: 1.5,
@@ -99,6 +108,31 @@ impl Default for EkfParams {
             odometry_speed_sd: 0.05,
             odometry_yaw_rate_sd: 0.02,
         }
+    }
+}
+
+/// Most motion modes the IMM runs: slow, steady, manoeuvre.
+pub(crate) const MAX_MODES: usize = 3;
+
+impl EkfParams {
+    /// The acceleration PSDs of the modes that run, quietest first.
+    pub(crate) fn mode_psds(&self) -> Vec<Real> {
+        self.modes().map(|(q, _)| q).collect()
+    }
+
+    /// The mean sojourns of the modes that run, in the order of [`Self::mode_psds`].
+    pub(crate) fn mode_sojourns(&self) -> Vec<Real> {
+        self.modes().map(|(_, tau)| tau).collect()
+    }
+
+    fn modes(&self) -> impl Iterator<Item = (Real, Real)> {
+        [
+            (self.slow_accel_psd, self.slow_sojourn_s),
+            (self.steady_accel_psd, self.steady_sojourn_s),
+            (self.accel_psd, self.manoeuvre_sojourn_s),
+        ]
+        .into_iter()
+        .filter(|&(q, _)| q > 0.0)
     }
 }
 
@@ -133,11 +167,27 @@ impl EkfParams {
             return Err(LocalizeError::invalid(
                 "steady_accel_psd",
                 format!(
-                    "{} is not below accel_psd ({}): the steady mode must be the quieter one (0: one mode)",
+                    "{} is not below accel_psd ({}): the steady mode must be the quieter one (0: off)",
                     self.steady_accel_psd, self.accel_psd
                 ),
             ));
         }
+        non_negative("slow_accel_psd", self.slow_accel_psd)?;
+        let quieter = if self.steady_accel_psd > 0.0 {
+            ("steady_accel_psd", self.steady_accel_psd)
+        } else {
+            ("accel_psd", self.accel_psd)
+        };
+        if self.slow_accel_psd >= quieter.1 {
+            return Err(LocalizeError::invalid(
+                "slow_accel_psd",
+                format!(
+                    "{} is not below {} ({}): the slow mode must be the quietest (0: off)",
+                    self.slow_accel_psd, quieter.0, quieter.1
+                ),
+            ));
+        }
+        positive("slow_sojourn_s", self.slow_sojourn_s)?;
         positive("steady_sojourn_s", self.steady_sojourn_s)?;
         positive("manoeuvre_sojourn_s", self.manoeuvre_sojourn_s)?;
         positive("range_sd_m", self.range_sd_m)?;

@@ -5,7 +5,9 @@ use std::path::{Path, PathBuf};
 
 use anyhow::Context;
 use clap::Args;
-use uwb_localize::{Calibration, RangeCalibration};
+use uwb_localize::{Calibration, RangeBiasTable, RangeCalibration};
+
+use crate::channel::link_budget::{Prf, UwbChannel, dw1000_range_bias};
 
 use crate::replay::input::{CsvLogOptions, RangeLog, read_csv_log, read_hanyang};
 use crate::replay::{
@@ -49,6 +51,12 @@ pub struct ReplayArgs {
     /// log with a truth track) and write it to this JSON file, for `--range-calibration` on other logs.
     #[arg(long)]
     pub fit_range_calibration: Option<PathBuf>,
+    /// With `--fit-range-calibration`: the log's ranges are a DW1000's, uncorrected, on this channel
+    /// and PRF (`CHANNEL/PRF`, e.g. `5/16`). The calibration then removes the chip's range bias
+    /// against the first-path level (APS011 Table 2) by each range's own level (the log must carry
+    /// them), before the fit and from every range it corrects later.
+    #[arg(long, value_name = "CHANNEL/PRF", value_parser = parse_level_correction)]
+    pub level_correction: Option<RangeBiasTable>,
     /// `--live` and `--speed`: the replay paced by the log's own times.
     #[cfg(feature = "live")]
     #[command(flatten)]
@@ -145,9 +153,40 @@ fn load_json<T: serde::de::DeserializeOwned>(
         .with_context(|| format!("{}: not a {what}", path.display()))
 }
 
+/// `CHANNEL/PRF` of `--level-correction`: the DW1000's APS011 table for them.
+fn parse_level_correction(text: &str) -> Result<RangeBiasTable, String> {
+    let (channel, prf) = text
+        .split_once('/')
+        .ok_or_else(|| format!("{text:?} is not CHANNEL/PRF (e.g. 5/16)"))?;
+    let number = |s: &str, what: &str| {
+        s.trim()
+            .parse::<u8>()
+            .map_err(|_| format!("{what} {s:?} is not a number"))
+    };
+    let channel = UwbChannel::try_from(number(channel, "channel")?).map_err(|e| e.to_string())?;
+    let prf = Prf::try_from(number(prf, "PRF")?).map_err(|e| e.to_string())?;
+    Ok(dw1000_range_bias(channel, prf))
+}
+
 /// Fits a range calibration from `log` and writes it to `path` (atomically); prints its table.
-fn fit_and_save(log: &RangeLog, path: &Path, out: &mut dyn Write) -> anyhow::Result<()> {
-    let calibration = fit_range_calibration(log)?;
+fn fit_and_save(
+    log: &RangeLog,
+    level_bias: Option<RangeBiasTable>,
+    path: &Path,
+    out: &mut dyn Write,
+) -> anyhow::Result<()> {
+    if level_bias.is_some()
+        && !log
+            .frames
+            .iter()
+            .any(|f| f.levels.iter().any(Option::is_some))
+    {
+        anyhow::bail!(
+            "--level-correction: {} has no first-path levels to correct by",
+            log.source
+        );
+    }
+    let calibration = fit_range_calibration(log, level_bias)?;
     crate::output::write_json_atomically(path, &calibration)
         .with_context(|| format!("{}: cannot write", path.display()))?;
     writeln!(
@@ -292,7 +331,11 @@ pub(super) fn run(args: &ReplayArgs, out: &mut dyn Write) -> anyhow::Result<()> 
                         "--fit-range-calibration with --range-calibration: fit on one log, apply it to another (a calibration judged on its own log says nothing)"
                     );
                 }
-                fit_and_save(&log, path, out)?;
+                fit_and_save(&log, args.level_correction.clone(), path, out)?;
+            } else if args.level_correction.is_some() {
+                anyhow::bail!(
+                    "--level-correction goes with --fit-range-calibration: a saved calibration carries its own"
+                );
             }
             let range_calibration: Option<RangeCalibration> =
                 load_json(args.range_calibration.as_deref(), "range calibration")?;

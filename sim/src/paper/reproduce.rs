@@ -114,7 +114,12 @@ impl PaperSetup {
             for f in &frames {
                 for (anchor, r) in f.ranges.iter().enumerate() {
                     if let Some(range) = *r {
-                        samples.push(RangeSample { anchor, tag, range });
+                        samples.push(RangeSample {
+                            anchor,
+                            tag,
+                            range,
+                            fp_level_dbm: None,
+                        });
                     }
                 }
             }

@@ -245,10 +245,12 @@ fn anchor_json(j: &mut Json<'_>, l: &LinkOutcome, materials: &MaterialTable) {
         j.fixed(l.first_path_power_dbm, POWER_DECIMALS);
     }
     if let Some(levels) = l.levels {
+        // At full precision: the estimators correct each range by its level, and a replay must see
+        // what the run saw.
         j.raw(",\"rx_level_dbm\":");
-        j.fixed(levels.rx_dbm, POWER_DECIMALS);
+        j.number(levels.rx_dbm);
         j.raw(",\"fp_level_dbm\":");
-        j.fixed(levels.fp_dbm, POWER_DECIMALS);
+        j.number(levels.fp_dbm);
     }
     j.raw(",\"path_length_m\":");
     j.number(l.path_length_m);
@@ -538,8 +540,8 @@ mod tests {
             error_m: l.range_m.map(|r| r - l.true_range_m),
             components: l.components.map(to_micrometres),
             first_path_power_dbm: recorded_power(l.first_path_power_dbm),
-            rx_level_dbm: l.levels.and_then(|v| recorded_power(v.rx_dbm)),
-            fp_level_dbm: l.levels.and_then(|v| recorded_power(v.fp_dbm)),
+            rx_level_dbm: l.levels.map(|v| v.rx_dbm).filter(|p| p.is_finite()),
+            fp_level_dbm: l.levels.map(|v| v.fp_dbm).filter(|p| p.is_finite()),
             path_length_m: l.path_length_m,
             crossed: l
                 .crossed

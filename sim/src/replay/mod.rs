@@ -12,6 +12,7 @@ pub mod output;
 pub mod recorded;
 
 use nalgebra::Point3;
+use uwb_localize::RangeBiasTable;
 use uwb_localize::range_calibration::FitOptions;
 use uwb_localize::registry::{self, Built, EstimatorSpec, Setup};
 use uwb_localize::{
@@ -46,8 +47,12 @@ const MAX_TRACK_SPEED_M_S: f64 = 10.0;
 
 /// Fits a per-anchor range calibration from a log's ranges against its truth. Each range is paired
 /// with the tag where it was at the range's own time: the frame's truth moved on by the track's
-/// velocity from the neighbouring frames.
-pub fn fit_range_calibration(log: &RangeLog) -> Result<RangeCalibration, ReplayError> {
+/// velocity from the neighbouring frames. With `level_bias` (the chip's range bias against the
+/// first-path level) it is removed by each range's level before the fit, and kept in the calibration.
+pub fn fit_range_calibration(
+    log: &RangeLog,
+    level_bias: Option<RangeBiasTable>,
+) -> Result<RangeCalibration, ReplayError> {
     let fail = |e: LocalizeError| ReplayError::Localize(e, log.source.clone());
     let layout = AnchorLayout::new(log.anchors.clone()).map_err(fail)?;
     let frames = &log.frames;
@@ -73,6 +78,7 @@ pub fn fit_range_calibration(log: &RangeLog) -> Result<RangeCalibration, ReplayE
                     anchor,
                     tag: p + v * (t - f.t_s),
                     range,
+                    fp_level_dbm: f.levels.get(anchor).copied().flatten().map(|l| l.fp_dbm),
                 });
             }
         }
@@ -86,7 +92,10 @@ pub fn fit_range_calibration(log: &RangeLog) -> Result<RangeCalibration, ReplayE
     RangeCalibration::fit(
         &layout,
         &samples,
-        &FitOptions::default(),
+        &FitOptions {
+            level_bias,
+            ..FitOptions::default()
+        },
         log.source.clone(),
     )
     .map_err(fail)

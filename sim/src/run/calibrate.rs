@@ -46,19 +46,27 @@ impl CalibrationBench {
         let slot = sim.scenario.config.ranging.slot_s(anchors);
         (0..samples)
             .map(|_| {
-                let ranges = (0..anchors)
-                    .map(|i| {
-                        self.t += slot;
-                        let poses = LinkPoses {
-                            anchor: world_from_robot * sim.mounts.anchors[i],
-                            tag,
-                        };
-                        sim.channel
-                            .exchange(room, i, &poses, self.t, &mut self.devices, &mut self.rng)
-                            .range_m
-                    })
-                    .collect();
-                RangeFrame::new(self.t, ranges)
+                let mut frame = RangeFrame::new(self.t, Vec::with_capacity(anchors));
+                frame.levels = Vec::with_capacity(anchors);
+                for i in 0..anchors {
+                    self.t += slot;
+                    let poses = LinkPoses {
+                        anchor: world_from_robot * sim.mounts.anchors[i],
+                        tag,
+                    };
+                    let outcome = sim.channel.exchange(
+                        room,
+                        i,
+                        &poses,
+                        self.t,
+                        &mut self.devices,
+                        &mut self.rng,
+                    );
+                    frame.ranges.push(outcome.range_m);
+                    frame.levels.push(outcome.levels);
+                }
+                frame.t = self.t;
+                frame
             })
             .collect()
     }
@@ -145,7 +153,12 @@ impl Simulation {
                 for frame in frames {
                     for (anchor, r) in frame.ranges.iter().enumerate() {
                         if let Some(range) = *r {
-                            samples.push(RangeSample { anchor, tag, range });
+                            samples.push(RangeSample {
+                                anchor,
+                                tag,
+                                range,
+                                fp_level_dbm: frame.levels_of(anchor).map(|l| l.fp_dbm),
+                            });
                         }
                     }
                 }
@@ -159,7 +172,13 @@ impl Simulation {
             &facing_away,
             &sets,
             [on_person.x, on_person.y],
-            &FitOptions::default(),
+            &FitOptions {
+                level_bias: walk
+                    .level_correction
+                    .then(|| self.channel.params().level_bias.clone())
+                    .flatten(),
+                ..FitOptions::default()
+            },
             format!(
                 "calibration walk: {} bearings × {} distances × {} cycles{}",
                 walk.bearings,

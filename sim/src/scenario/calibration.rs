@@ -40,6 +40,12 @@ pub struct RangeWalkConfig {
     /// ±90°) correct the body's shadow in turns, where all links are body-blocked, but a walk straight
     /// ahead then pays for the noise of the walking direction: measured in the README.
     pub turned_deg: Vec<f64>,
+    /// Whether the chip's range bias against its first-path level (APS011, the channel's
+    /// `level_bias`) is removed by each range's reported first-path level, before the fit and from
+    /// every range the calibrated estimators use (default true, as a DW1000 driver corrects its
+    /// ranges). The tables then hold only what the levels do not tell: the antennas, the body's
+    /// detour, the pair offsets.
+    pub level_correction: bool,
 }
 
 impl Default for RangeWalkConfig {
@@ -50,6 +56,7 @@ impl Default for RangeWalkConfig {
             bearings: 16,
             samples: 10,
             turned_deg: Vec::new(),
+            level_correction: true,
         }
     }
 }

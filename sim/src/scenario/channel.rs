@@ -6,7 +6,7 @@ use crate::channel::antenna::AntennaModel;
 use crate::channel::body::BodyModel;
 use crate::channel::cir::CirConfig;
 use crate::channel::levels::Room;
-use crate::channel::link_budget::{LinkBudget, Prf, RangeBiasTable, UwbChannel};
+use crate::channel::link_budget::{LinkBudget, Prf, RangeBiasTable, UwbChannel, dw1000_range_bias};
 use crate::channel::twr::{ClockParams, DW1000_TICK_S};
 
 /// A named channel preset.
@@ -243,7 +243,7 @@ impl ChannelConfig {
                     ..PairError::default()
                 },
                 body: BodyModel::default(),
-                level_bias: Some(RangeBiasTable::dw1000(budget.channel, budget.prf)),
+                level_bias: Some(dw1000_range_bias(budget.channel, budget.prf)),
                 reflections: true,
                 diffraction: true,
                 max_reflection_excess_m: 6.0,
@@ -273,7 +273,7 @@ impl ChannelConfig {
             p.body = b;
         }
         if let Some(on) = self.level_bias {
-            p.level_bias = on.then(|| RangeBiasTable::dw1000(budget.channel, budget.prf));
+            p.level_bias = on.then(|| dw1000_range_bias(budget.channel, budget.prf));
         }
         if let Some(on) = self.reflections {
             p.reflections = on;
