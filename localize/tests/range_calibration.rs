@@ -270,6 +270,12 @@ fn files_round_trip_and_bad_ones_are_refused() {
         v["anchors"][0]["nodes_m"][0].as_array_mut().unwrap().pop();
     });
     assert!(row_short.contains("same number"), "{row_short}");
+    let unordered = bad(&|v| v["level_bias"] = serde_json::json!([[-80.0, 0.1], [-90.0, 0.0]]));
+    assert!(unordered.contains("range bias table"), "{unordered}");
+    let mut nan_level = walk(&layout, 3, 0.02, &mut rng);
+    nan_level[5].fp_level_dbm = Some(f64::NAN);
+    let err = RangeCalibration::fit(&layout, &nan_level, &FitOptions::default(), "x").unwrap_err();
+    assert!(err.to_string().contains("sample 5"), "{err}");
     // Too few samples for an anchor, and samples of an anchor the layout lacks.
     let few: Vec<RangeSample> = walk(&layout, 1, 0.02, &mut rng)
         .into_iter()
@@ -366,4 +372,80 @@ fn turned_tables_interpolate_in_the_relative_heading_of_the_persons_centre() {
         let e = serde_json::from_str::<RangeCalibration>(&json.replace(from, to)).unwrap_err();
         assert!(e.to_string().contains(reason), "{to}: {e}");
     }
+}
+
+/// APS011 Table 2, 500 MHz, 16 MHz PRF, as printed (cm from −93 dBm in 2 dB steps): an independent
+/// copy of what the chip adds, against which the correction is checked.
+fn aps011_500_16_m(fp_dbm: f64) -> f64 {
+    const CM: [f64; 17] = [
+        11.0, 10.6, 9.7, 8.4, 6.5, 3.6, 0.0, -3.1, -5.9, -8.4, -10.9, -12.7, -14.3, -16.3, -17.9,
+        -18.7, -19.8,
+    ];
+    let x = ((fp_dbm + 93.0) / 2.0).clamp(0.0, 16.0);
+    let i = (x.floor() as usize).min(15);
+    (CM[i] + (x - i as f64) * (CM[i + 1] - CM[i])) / 100.0
+}
+
+/// Ranges that carry the chip's level bias at a first-path level that changes independently of
+/// where the tag is (a body or a wall weakening the first path): with the chip's table the
+/// calibration recovers the place-dependent bias and removes the level's by each range's own level,
+/// whatever the level; without it the level's part is left in the residual.
+#[test]
+fn the_level_correction_removes_the_chips_bias_by_each_ranges_own_level() {
+    let layout = paper_layout();
+    let mut rng = ChaCha8Rng::seed_from_u64(23);
+    let samples: Vec<RangeSample> = walk(&layout, 10, 0.03, &mut rng)
+        .into_iter()
+        .map(|s| {
+            let fp: f64 = rng.random_range(-96.0..-58.0);
+            RangeSample {
+                range: s.range + aps011_500_16_m(fp),
+                fp_level_dbm: Some(fp),
+                ..s
+            }
+        })
+        .collect();
+    let options = FitOptions {
+        level_bias: Some(uwb_localize::RangeBiasTable::aps011(false, false)),
+        ..FitOptions::default()
+    };
+    let corrected = RangeCalibration::fit(&layout, &samples, &options, "walk").unwrap();
+    let plain = fit(&layout, &samples);
+    for a in &corrected.anchors {
+        assert!(
+            (a.residual_rms_m - 0.03).abs() < 0.005,
+            "{}",
+            a.residual_rms_m
+        );
+    }
+    // The level's part (±0.15 m, about 9 cm RMS over these levels) stays in the plain fit's residual.
+    for a in &plain.anchors {
+        assert!(a.residual_rms_m > 0.07, "{}", a.residual_rms_m);
+    }
+    // Saved and loaded, the calibration keeps the table it removed.
+    let text = serde_json::to_string(&corrected).unwrap();
+    let loaded: RangeCalibration = serde_json::from_str(&text).unwrap();
+    assert_eq!(loaded, corrected);
+    let correction = loaded.for_layout(&layout).unwrap();
+    let (mut sum_sq, mut n) = (0.0, 0.0);
+    for _ in 0..2000 {
+        let a: f64 = rng.random_range(0.0..std::f64::consts::TAU);
+        let d: f64 = rng.random_range(1.2..4.8);
+        let fp: f64 = rng.random_range(-100.0..-55.0);
+        let tag = Point3::new(d * a.cos(), d * a.sin(), PAPER_HEIGHT);
+        let levels = uwb_localize::SignalLevels {
+            rx_dbm: fp + 3.0,
+            fp_dbm: fp,
+        };
+        for i in 0..4 {
+            let got = correction.bias(i, &tag) + correction.level_bias(Some(&levels));
+            let e = got - bias_at(&layout, i, &tag) - aps011_500_16_m(fp);
+            sum_sq += e * e;
+            n += 1.0;
+        }
+    }
+    let rms = (sum_sq / n).sqrt();
+    assert!(rms < 0.01, "bias error RMS {rms} m");
+    // A range without levels gets the place's bias only.
+    assert_eq!(correction.level_bias(None), 0.0);
 }

@@ -367,6 +367,70 @@ fn imm_mode_probabilities_follow_a_turn() {
     );
 }
 
+/// With the slow mode on, the three modes' probabilities sum to one and follow the Markov model: a
+/// target creeping at 0.1 m/s raises the slow mode above its stationary prior τ_slow / Σ τ, and a
+/// 90° turn onto 1 m/s raises the manoeuvre mode above its own within a second. A slow mode that is
+/// not the quietest is refused.
+#[test]
+fn the_slow_mode_carries_a_creeping_target_and_yields_to_a_turn() {
+    let layout = paper_layout();
+    let h = PAPER_HEIGHT;
+    let params = EkfParams {
+        slow_accel_psd: 0.01,
+        ..EkfParams::default()
+    };
+    let total = params.slow_sojourn_s + params.steady_sojourn_s + params.manoeuvre_sojourn_s;
+    let (prior_slow, prior_manoeuvre) = (
+        params.slow_sojourn_s / total,
+        params.manoeuvre_sojourn_s / total,
+    );
+    let mut ekf = RangeEkf::new(layout.clone(), h, params).unwrap();
+    let mut rng = ChaCha8Rng::seed_from_u64(9);
+    let normal = Normal::new(0.0, 0.03).unwrap();
+    let mut noise = || normal.sample(&mut rng);
+    let (turn_at, p_turn) = (30.0, Vector2::new(3.0, -0.5));
+    let truth = |t: f64| {
+        if t < turn_at {
+            p_turn + Vector2::new(0.0, -1.0) * (turn_at - t) * 0.1
+        } else {
+            p_turn + Vector2::new(1.0, 0.0) * (t - turn_at)
+        }
+    };
+    let (mut slow_before, mut manoeuvre_after): (f64, f64) = (0.0, 0.0);
+    for k in 0..320 {
+        let t = k as f64 * 0.1;
+        let p = truth(t);
+        ekf.estimate(&frame_at(&layout, &Point3::new(p.x, p.y, h), t, &mut noise))
+            .unwrap();
+        let w = ekf.mode_probabilities();
+        assert_eq!(w.len(), 3);
+        assert!((w.iter().sum::<f64>() - 1.0).abs() < 1e-9, "{w:?}");
+        if (turn_at - 1.0..turn_at).contains(&t) {
+            slow_before = w[0];
+        }
+        if (turn_at..turn_at + 1.0).contains(&t) {
+            manoeuvre_after = manoeuvre_after.max(w[2]);
+        }
+    }
+    assert!(
+        slow_before > prior_slow,
+        "slow {slow_before} before the turn"
+    );
+    assert!(
+        manoeuvre_after > prior_manoeuvre,
+        "manoeuvre {manoeuvre_after} after the turn"
+    );
+    let loud = EkfParams {
+        slow_accel_psd: 0.2,
+        ..EkfParams::default()
+    };
+    let e = RangeEkf::new(layout, h, loud).unwrap_err().to_string();
+    assert!(
+        e.contains("slow_accel_psd") && e.contains("quietest"),
+        "{e}"
+    );
+}
+
 /// One mode only (`steady_accel_psd = 0`) is the plain constant-velocity EKF.
 #[test]
 fn a_single_mode_filter_has_one_mode() {

@@ -197,6 +197,29 @@ fn bad_replay_inputs_get_one_clear_line() {
         "{e}"
     );
     assert_eq!(e.lines().count(), 1, "{e}");
+    // A chip configuration the DW1000 lacks, and a level correction without a fit to put it in.
+    let e = uwbsim(&[
+        "replay",
+        case.to_str().unwrap(),
+        "--fit-range-calibration",
+        dir.join("c.json").to_str().unwrap(),
+        "--level-correction",
+        "6/16",
+    ])
+    .unwrap_err();
+    assert!(
+        e.contains("--level-correction") && e.contains("channel 6"),
+        "{e}"
+    );
+    let e = uwbsim(&[
+        "replay",
+        case.to_str().unwrap(),
+        "--level-correction",
+        "5/16",
+    ])
+    .unwrap_err();
+    assert!(e.contains("--fit-range-calibration"), "{e}");
+    assert_eq!(e.lines().count(), 1, "{e}");
     // The CSV-only options are refused where they would be ignored.
     let e = uwbsim(&["replay", case.to_str().unwrap(), "--tag-height", "1.2"]).unwrap_err();
     assert!(
