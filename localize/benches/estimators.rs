@@ -99,6 +99,13 @@ fn ekf(c: &mut Criterion) {
     for (name, params) in [
         ("ekf_per_range", EkfParams::default()),
         (
+            "ekf_three_modes_per_range",
+            EkfParams {
+                slow_accel_psd: 0.01,
+                ..EkfParams::default()
+            },
+        ),
+        (
             "ekf_bias_states_per_range",
             EkfParams {
                 bias_states: true,

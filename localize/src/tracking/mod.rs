@@ -187,7 +187,10 @@ impl RangeEkf {
     /// by the probability that the chain was in each of them, given that it is in this one now
     /// (Bar-Shalom et al. 2001, §11.6.6, step 1).
     fn mix(&mut self, dt: Real) {
-        let sojourns = self.params.mode_sojourns();
+        let mut sojourns = [0.0; MAX_MODES];
+        for (slot, (_, tau)) in sojourns.iter_mut().zip(self.params.modes()) {
+            *slot = tau;
+        }
         let Some(modes) = self.state.as_mut() else {
             return;
         };
@@ -208,42 +211,73 @@ impl RangeEkf {
                 };
             }
         }
-        let (xs, ps) = (&mut self.mix_x, &mut self.mix_p);
         let mut c = [0.0; MAX_MODES];
-        for j in 0..k {
-            c[j] = (0..k).map(|i| to[i][j] * modes[i].weight).sum();
-            let share = |i: usize| {
-                if c[j] > 0.0 {
-                    to[i][j] * modes[i].weight / c[j]
-                } else {
-                    Real::from(u8::from(i == j))
-                }
-            };
-            let (x, p) = (&mut xs[j], &mut ps[j]);
-            x.fill(0.0);
-            for (i, m) in modes.iter().enumerate() {
-                x.axpy(share(i), &m.x, 1.0);
+        for (j, cj) in c.iter_mut().enumerate().take(k) {
+            *cj = (0..k).map(|i| to[i][j] * modes[i].weight).sum();
+        }
+        // μ_i|j: the probability that the chain was in mode i given that it is in mode j now.
+        let share = |i: usize, j: usize, weight: Real| {
+            if c[j] > 0.0 {
+                to[i][j] * weight / c[j]
+            } else {
+                Real::from(u8::from(i == j))
             }
-            p.fill(0.0);
-            for (i, m) in modes.iter().enumerate() {
-                let w = share(i);
-                if w == 0.0 {
-                    continue;
-                }
-                p.zip_apply(&m.p, |a, b| *a += w * b);
-                let n = x.len();
+        };
+        let (xs, ps) = (&mut self.mix_x, &mut self.mix_p);
+        if k == 2 {
+            // Two components, weights (1 − β_j, β_j) with β_j = μ_1|j: mean x0 + β d, covariance
+            // P0 + β (P1 − P0) + β (1 − β) d dᵀ, with d = x1 − x0. In place, through one scratch
+            // vector and matrix.
+            let beta = [share(1, 0, modes[1].weight), share(1, 1, modes[1].weight)];
+            let (first, second) = modes.split_at_mut(1);
+            let (m0, m1) = (&mut first[0], &mut second[0]);
+            let n = m0.x.len();
+            let (d, diff) = (&mut xs[0], &mut ps[0]);
+            d.copy_from(&m1.x);
+            *d -= &m0.x;
+            diff.copy_from(&m1.p);
+            *diff -= &m0.p;
+            for (m, beta, from_first) in [(m0, beta[0], true), (m1, beta[1], false)] {
+                // From mode 0 the step is +β toward mode 1; from mode 1 it is −(1 − β) back to 0.
+                let step = if from_first { beta } else { beta - 1.0 };
+                let spread = beta * (1.0 - beta);
                 for r in 0..n {
-                    let dr = m.x[r] - x[r];
+                    m.x[r] += step * d[r];
                     for col in 0..n {
-                        p[(r, col)] += w * dr * (m.x[col] - x[col]);
+                        m.p[(r, col)] += step * diff[(r, col)] + spread * d[r] * d[col];
                     }
                 }
             }
+        } else {
+            for j in 0..k {
+                let (x, p) = (&mut xs[j], &mut ps[j]);
+                x.fill(0.0);
+                for (i, m) in modes.iter().enumerate() {
+                    x.axpy(share(i, j, m.weight), &m.x, 1.0);
+                }
+                p.fill(0.0);
+                for (i, m) in modes.iter().enumerate() {
+                    let w = share(i, j, m.weight);
+                    if w == 0.0 {
+                        continue;
+                    }
+                    p.zip_apply(&m.p, |a, b| *a += w * b);
+                    let n = x.len();
+                    for r in 0..n {
+                        let dr = m.x[r] - x[r];
+                        for col in 0..n {
+                            p[(r, col)] += w * dr * (m.x[col] - x[col]);
+                        }
+                    }
+                }
+            }
+            for (j, m) in modes.iter_mut().enumerate() {
+                std::mem::swap(&mut m.x, &mut xs[j]);
+                std::mem::swap(&mut m.p, &mut ps[j]);
+            }
         }
-        for (j, m) in modes.iter_mut().enumerate() {
-            std::mem::swap(&mut m.x, &mut xs[j]);
-            std::mem::swap(&mut m.p, &mut ps[j]);
-            m.weight = c[j];
+        for (m, cj) in modes.iter_mut().zip(c) {
+            m.weight = cj;
         }
     }
 

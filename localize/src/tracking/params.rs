@@ -125,7 +125,8 @@ impl EkfParams {
         self.modes().map(|(_, tau)| tau).collect()
     }
 
-    fn modes(&self) -> impl Iterator<Item = (Real, Real)> {
+    /// (acceleration PSD, mean sojourn) of the modes that run, quietest first.
+    pub(crate) fn modes(&self) -> impl Iterator<Item = (Real, Real)> {
         [
             (self.slow_accel_psd, self.slow_sojourn_s),
             (self.steady_accel_psd, self.steady_sojourn_s),
