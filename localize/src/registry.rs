@@ -335,7 +335,9 @@ impl<'a> ParamReader<'a> {
     }
 }
 
-fn ekf_params(spec: &EstimatorSpec) -> Result<(EkfParams, bool), LocalizeError> {
+/// The [`EkfParams`] of an `ekf` (or `rts`) spec's parameters, the documented defaults for those it
+/// leaves out, and whether it asks for the range calibration; refused as [`build`] refuses them.
+pub fn ekf_params(spec: &EstimatorSpec) -> Result<(EkfParams, bool), LocalizeError> {
     let mut p = EkfParams::default();
     let mut r = ParamReader::new(spec);
     let mut corrected = true;

@@ -127,6 +127,16 @@ fn bad_arguments_are_refused_with_a_message() {
     assert!(err.contains("--seeds"), "{err}");
     let err = uwbsim(&["paper", "--seed", "-3"]).unwrap_err();
     assert!(err.contains("'-3'"), "{err}");
+    let err = uwbsim(&["paper", "--ekf", "gate=3"]).unwrap_err();
+    assert!(
+        err.contains("gate") && err.contains("unknown parameter"),
+        "{err}"
+    );
+    let err = uwbsim(&["paper", "--ekf", "slow_accel_psd=0.5"]).unwrap_err();
+    assert!(
+        err.contains("slow_accel_psd") && err.contains("quietest"),
+        "{err}"
+    );
     let err = uwbsim(&["paper", "--bogus"]).unwrap_err();
     assert!(err.contains("--bogus"), "{err}");
 }

@@ -9,6 +9,8 @@ use serde::Serialize;
 use crate::paper::reference::{PaperFigures, paper_figures};
 use crate::paper::{MethodStats, PaperSetup, ReferencePath, reproduce};
 use crate::stats::ErrorStats;
+use uwb_localize::EkfParams;
+use uwb_localize::registry::{self, EstimatorSpec, ParamValue};
 
 /// Options of `uwbsim paper`.
 #[derive(Debug, Args)]
@@ -22,6 +24,31 @@ pub struct PaperArgs {
     /// Print one JSON object instead of the tables.
     #[arg(long)]
     pub json: bool,
+    /// Parameters of the EKF beyond the paper, `KEY=VALUE,…` as a world's `ekf` entry takes them
+    /// (e.g. `slow_accel_psd=0.01`); default: the documented defaults.
+    #[arg(long, value_name = "KEY=VALUE,…", value_parser = parse_ekf_params)]
+    pub ekf: Option<EkfParams>,
+}
+
+/// `--ekf`'s list, read as the registry reads an `ekf` table.
+fn parse_ekf_params(text: &str) -> Result<EkfParams, String> {
+    let mut spec = EstimatorSpec::named("ekf");
+    for item in text.split(',').filter(|s| !s.trim().is_empty()) {
+        let (key, value) = item
+            .split_once('=')
+            .ok_or_else(|| format!("{item:?} is not KEY=VALUE"))?;
+        let value = match value.trim() {
+            "true" => ParamValue::Bool(true),
+            "false" => ParamValue::Bool(false),
+            v => ParamValue::Number(
+                v.parse()
+                    .map_err(|_| format!("{key}: {v:?} is not a number or true/false"))?,
+            ),
+        };
+        spec.params.insert(key.trim().to_string(), value);
+    }
+    let (params, _) = registry::ekf_params(&spec).map_err(|e| e.to_string())?;
+    Ok(params)
 }
 
 /// One method's figures in millimetres, as the JSON output names them.
@@ -79,7 +106,10 @@ struct ReportMm {
 }
 
 pub(super) fn run(args: &PaperArgs, out: &mut dyn Write) -> anyhow::Result<()> {
-    let setup = PaperSetup::paper().context("building the paper's setup")?;
+    let mut setup = PaperSetup::paper().context("building the paper's setup")?;
+    if let Some(ekf) = args.ekf {
+        setup.ekf = ekf;
+    }
     let result =
         reproduce(&setup, args.seed, args.seeds).context("running the paper's simulation")?;
     if args.json {

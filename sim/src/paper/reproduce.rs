@@ -44,6 +44,8 @@ pub struct PaperSetup {
     pub estimates_per_path: usize,
     /// Tag speed along the path, m/s (0.1).
     pub speed: f64,
+    /// Parameters of the EKF beyond the paper (default: the documented defaults).
+    pub ekf: EkfParams,
 }
 
 impl PaperSetup {
@@ -64,6 +66,7 @@ impl PaperSetup {
             calibration_samples: 600,
             estimates_per_path: 2000,
             speed: 0.1,
+            ekf: EkfParams::default(),
         })
     }
 
@@ -220,7 +223,7 @@ impl<'a> Pipeline<'a> {
                 NllsParams::default(),
             )?
             .with_correction(correction.clone()),
-            ekf: RangeEkf::new(setup.layout.clone(), setup.tag_height, EkfParams::default())?
+            ekf: RangeEkf::new(setup.layout.clone(), setup.tag_height, setup.ekf)?
                 .with_correction(correction),
             true_ranges: Vec::with_capacity(setup.layout.len()),
             frame: RangeFrame::default(),
