@@ -317,64 +317,80 @@ fn bad_input_is_refused() {
     assert!(registry::build(&bad_name, &setup).is_err());
 }
 
-/// The IMM's mode probabilities follow the target's motion as the Markov model has it: on a target at
-/// constant velocity the steady mode's probability rises above its stationary prior τ_s/(τ_s + τ_m),
-/// and after the target turns sharply (velocity rotated by 90° at 1 m/s) the manoeuvre mode's rises
-/// above its own prior within a second.
-#[test]
-fn imm_mode_probabilities_follow_a_turn() {
+/// Time of the turn of [`mode_probabilities_around_a_turn`], s.
+const TURN_AT_S: f64 = 30.0;
+
+/// The filter's mode probabilities before and after a turn: a target creeping at 0.1 m/s for 30 s,
+/// then turning by 90° onto 1 m/s, ranged with 3 cm of noise. Returns the probabilities of every
+/// mode in the last second before the turn (its last frame) and their largest values in the second
+/// after it, checking on the way that they sum to one and number `modes`.
+fn mode_probabilities_around_a_turn(
+    params: EkfParams,
+    seed: u64,
+    modes: usize,
+) -> (Vec<f64>, Vec<f64>) {
     let layout = paper_layout();
     let h = PAPER_HEIGHT;
-    let params = EkfParams::default();
-    let prior_steady =
-        params.steady_sojourn_s / (params.steady_sojourn_s + params.manoeuvre_sojourn_s);
     let mut ekf = RangeEkf::new(layout.clone(), h, params).unwrap();
-    let mut rng = ChaCha8Rng::seed_from_u64(7);
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let normal = Normal::new(0.0, 0.03).unwrap();
     let mut noise = || normal.sample(&mut rng);
-    let (turn_at, p_turn) = (30.0, Vector2::new(3.0, -0.5));
+    let p_turn = Vector2::new(3.0, -0.5);
     let truth = |t: f64| {
-        if t < turn_at {
-            p_turn + Vector2::new(0.0, -1.0) * (turn_at - t) * 0.1
+        if t < TURN_AT_S {
+            p_turn + Vector2::new(0.0, -1.0) * (TURN_AT_S - t) * 0.1
         } else {
-            p_turn + Vector2::new(1.0, 0.0) * (t - turn_at)
+            p_turn + Vector2::new(1.0, 0.0) * (t - TURN_AT_S)
         }
     };
-    let mut steady_before = 0.0;
-    let mut manoeuvre_after: f64 = 0.0;
+    let (mut before, mut after) = (vec![0.0; modes], vec![0.0_f64; modes]);
     for k in 0..320 {
         let t = k as f64 * 0.1;
         let p = truth(t);
         ekf.estimate(&frame_at(&layout, &Point3::new(p.x, p.y, h), t, &mut noise))
             .unwrap();
         let w = ekf.mode_probabilities();
-        assert_eq!(w.len(), 2);
-        assert!((w[0] + w[1] - 1.0).abs() < 1e-9, "{w:?}");
-        if (turn_at - 1.0..turn_at).contains(&t) {
-            steady_before = w[0];
+        assert_eq!(w.len(), modes);
+        assert!((w.iter().sum::<f64>() - 1.0).abs() < 1e-9, "{w:?}");
+        if (TURN_AT_S - 1.0..TURN_AT_S).contains(&t) {
+            before.clone_from(&w);
         }
-        if (turn_at..turn_at + 1.0).contains(&t) {
-            manoeuvre_after = manoeuvre_after.max(w[1]);
+        if (TURN_AT_S..TURN_AT_S + 1.0).contains(&t) {
+            for (a, v) in after.iter_mut().zip(&w) {
+                *a = a.max(*v);
+            }
         }
     }
+    (before, after)
+}
+
+/// The IMM's mode probabilities follow the target's motion as the Markov model has it: on a target at
+/// constant velocity the steady mode's probability rises above its stationary prior τ_s/(τ_s + τ_m),
+/// and after the target turns sharply (velocity rotated by 90° at 1 m/s) the manoeuvre mode's rises
+/// above its own prior within a second.
+#[test]
+fn imm_mode_probabilities_follow_a_turn() {
+    let params = EkfParams::default();
+    let prior_steady =
+        params.steady_sojourn_s / (params.steady_sojourn_s + params.manoeuvre_sojourn_s);
+    let (before, after) = mode_probabilities_around_a_turn(params, 7, 2);
     assert!(
-        steady_before > prior_steady,
-        "steady {steady_before} before the turn"
+        before[0] > prior_steady,
+        "steady {} before the turn",
+        before[0]
     );
     assert!(
-        manoeuvre_after > 1.0 - prior_steady,
-        "manoeuvre {manoeuvre_after} after the turn"
+        after[1] > 1.0 - prior_steady,
+        "manoeuvre {} after the turn",
+        after[1]
     );
 }
 
-/// With the slow mode on, the three modes' probabilities sum to one and follow the Markov model: a
-/// target creeping at 0.1 m/s raises the slow mode above its stationary prior τ_slow / Σ τ, and a
-/// 90° turn onto 1 m/s raises the manoeuvre mode above its own within a second. A slow mode that is
-/// not the quietest is refused.
+/// With the slow mode on, the three modes follow the Markov model as well: the creeping target raises
+/// the slow mode above its stationary prior τ_slow / Σ τ, and the turn raises the manoeuvre mode
+/// above its own within a second. A slow mode that is not the quietest is refused.
 #[test]
 fn the_slow_mode_carries_a_creeping_target_and_yields_to_a_turn() {
-    let layout = paper_layout();
-    let h = PAPER_HEIGHT;
     let params = EkfParams {
         slow_accel_psd: 0.01,
         ..EkfParams::default()
@@ -384,47 +400,20 @@ fn the_slow_mode_carries_a_creeping_target_and_yields_to_a_turn() {
         params.slow_sojourn_s / total,
         params.manoeuvre_sojourn_s / total,
     );
-    let mut ekf = RangeEkf::new(layout.clone(), h, params).unwrap();
-    let mut rng = ChaCha8Rng::seed_from_u64(9);
-    let normal = Normal::new(0.0, 0.03).unwrap();
-    let mut noise = || normal.sample(&mut rng);
-    let (turn_at, p_turn) = (30.0, Vector2::new(3.0, -0.5));
-    let truth = |t: f64| {
-        if t < turn_at {
-            p_turn + Vector2::new(0.0, -1.0) * (turn_at - t) * 0.1
-        } else {
-            p_turn + Vector2::new(1.0, 0.0) * (t - turn_at)
-        }
-    };
-    let (mut slow_before, mut manoeuvre_after): (f64, f64) = (0.0, 0.0);
-    for k in 0..320 {
-        let t = k as f64 * 0.1;
-        let p = truth(t);
-        ekf.estimate(&frame_at(&layout, &Point3::new(p.x, p.y, h), t, &mut noise))
-            .unwrap();
-        let w = ekf.mode_probabilities();
-        assert_eq!(w.len(), 3);
-        assert!((w.iter().sum::<f64>() - 1.0).abs() < 1e-9, "{w:?}");
-        if (turn_at - 1.0..turn_at).contains(&t) {
-            slow_before = w[0];
-        }
-        if (turn_at..turn_at + 1.0).contains(&t) {
-            manoeuvre_after = manoeuvre_after.max(w[2]);
-        }
-    }
+    let (before, after) = mode_probabilities_around_a_turn(params, 9, 3);
+    assert!(before[0] > prior_slow, "slow {} before the turn", before[0]);
     assert!(
-        slow_before > prior_slow,
-        "slow {slow_before} before the turn"
-    );
-    assert!(
-        manoeuvre_after > prior_manoeuvre,
-        "manoeuvre {manoeuvre_after} after the turn"
+        after[2] > prior_manoeuvre,
+        "manoeuvre {} after the turn",
+        after[2]
     );
     let loud = EkfParams {
         slow_accel_psd: 0.2,
         ..EkfParams::default()
     };
-    let e = RangeEkf::new(layout, h, loud).unwrap_err().to_string();
+    let e = RangeEkf::new(paper_layout(), PAPER_HEIGHT, loud)
+        .unwrap_err()
+        .to_string();
     assert!(
         e.contains("slow_accel_psd") && e.contains("quietest"),
         "{e}"
