@@ -17,10 +17,10 @@
 //!   σ_i = σ (1 + max(0, RX−FP − 6 dB) / 4 dB)    NLOS likelihood from the DW1000's levels (APS006)
 //! ```
 //!
-//! Three motion modes run as an interacting multiple model (IMM; Blom & Bar-Shalom, "The interacting
+//! Up to three motion modes run as an interacting multiple model (IMM; Blom & Bar-Shalom, "The interacting
 //! multiple model algorithm for systems with Markovian switching coefficients", IEEE Trans. Autom.
 //! Control 33(8), 1988; Bar-Shalom et al. 2001, §11.6): a person standing or creeping
-//! (q = `slow_accel_psd`), a steady walk (q = `steady_accel_psd`) and a manoeuvre (q = `accel_psd`),
+//! (q = `slow_accel_psd`, off by default), a steady walk (q = `steady_accel_psd`) and a manoeuvre (q = `accel_psd`),
 //! switching as a Markov chain with mean sojourns `slow_sojourn_s`, `steady_sojourn_s` and
 //! `manoeuvre_sojourn_s`. Before each range's prediction the modes' estimates are mixed by their
 //! switching probabilities; each mode updates with the range and is weighted by its innovation's
@@ -353,13 +353,11 @@ impl RangeEkf {
             });
         }
         // The modes start at the chain's stationary probabilities, τ_i / Σ τ.
-        let psds = self.params.mode_psds();
-        let sojourns = self.params.mode_sojourns();
-        let total: Real = sojourns.iter().sum();
+        let total: Real = self.params.modes().map(|(_, tau)| tau).sum();
         self.state = Some(
-            psds.iter()
-                .zip(&sojourns)
-                .map(|(&accel_psd, &tau)| Mode {
+            self.params
+                .modes()
+                .map(|(accel_psd, tau)| Mode {
                     x: x.clone(),
                     p: p.clone(),
                     accel_psd,
@@ -367,8 +365,9 @@ impl RangeEkf {
                 })
                 .collect(),
         );
-        self.mix_x = vec![x.clone(); psds.len()];
-        self.mix_p = vec![p.clone(); psds.len()];
+        let k = self.params.modes().count();
+        self.mix_x = vec![x.clone(); k];
+        self.mix_p = vec![p.clone(); k];
         self.t = frame.t;
         self.last_accepted = frame.t;
         self.recent = 0;

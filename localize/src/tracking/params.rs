@@ -115,16 +115,6 @@ impl Default for EkfParams {
 pub(crate) const MAX_MODES: usize = 3;
 
 impl EkfParams {
-    /// The acceleration PSDs of the modes that run, quietest first.
-    pub(crate) fn mode_psds(&self) -> Vec<Real> {
-        self.modes().map(|(q, _)| q).collect()
-    }
-
-    /// The mean sojourns of the modes that run, in the order of [`Self::mode_psds`].
-    pub(crate) fn mode_sojourns(&self) -> Vec<Real> {
-        self.modes().map(|(_, tau)| tau).collect()
-    }
-
     /// (acceleration PSD, mean sojourn) of the modes that run, quietest first.
     pub(crate) fn modes(&self) -> impl Iterator<Item = (Real, Real)> {
         [
