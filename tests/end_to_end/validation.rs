@@ -106,3 +106,49 @@ fn dynamic_validation_bands_the_real_and_the_simulated_walk() {
     // Every band has simulated figures too: the walk was simulated over the whole track.
     assert!(rows.iter().all(|r| r[5] != "–"), "{out}");
 }
+
+/// `--offset-from OTHER`: the antenna-delay offset fitted on another case of the same devices moves
+/// the simulated ranges onto that case's measured median error, and the compared case, left out of
+/// the fit, then has its LS position-error median within 30 % of the real one in at least four of
+/// its five 10 m bands (two with the static data set's offset).
+#[test]
+fn a_held_out_antenna_delay_offset_brings_the_simulated_walk_onto_the_real_one() {
+    let dir = default_data_dir().join("hanyang-outdoor-uwb/Dynamic_measurements");
+    let (los, nlos) = (
+        dir.join("LOS/Trajectory_A/Case_1"),
+        dir.join("NLOS/Trajectory_A/Case_1"),
+    );
+    let ls_within = |out: &str| {
+        out.lines()
+            .filter(|l| l.starts_with("| ") && l.contains("| ls |"))
+            .map(|l| l.split('|').map(str::trim).collect::<Vec<_>>())
+            .filter(|r| (r[6].parse::<f64>().unwrap() - 1.0).abs() <= 0.3)
+            .count()
+    };
+    let args = |extra: &[&str]| {
+        let mut a = vec![
+            "validate",
+            "--dynamic",
+            los.to_str().unwrap(),
+            "--seeds",
+            "4",
+        ];
+        a.extend_from_slice(extra);
+        crate::uwbsim(&a).unwrap()
+    };
+    let held_out = args(&["--offset-from", nlos.to_str().unwrap()]);
+    assert!(ls_within(&held_out) >= 4, "{held_out}");
+    assert!(ls_within(&args(&[])) <= 3);
+    // The fit is on the NLOS case: its measured median range error (+0.126 m against its track)
+    // replaces the static devices' offset.
+    let line = held_out
+        .lines()
+        .find(|l| l.starts_with("antenna-delay offset fitted on"))
+        .unwrap_or_else(|| panic!("{held_out}"));
+    assert!(
+        line.contains("NLOS") && line.contains("+0.126 m real"),
+        "{line}"
+    );
+    let e = crate::uwbsim(&["validate", "--offset-from", nlos.to_str().unwrap()]).unwrap_err();
+    assert!(e.contains("--dynamic"), "{e}");
+}

@@ -25,11 +25,15 @@ pub struct ValidateArgs {
     /// LS and the EKF per 10 m distance band.
     #[arg(long, value_name = "CASE_DIR")]
     pub dynamic: Option<PathBuf>,
+    /// With `--dynamic`: fit the preset's antenna-delay offset on this other case of the same devices
+    /// (its real against its simulated median range error) instead of using the static data set's.
+    #[arg(long, value_name = "CASE_DIR", requires = "dynamic")]
+    pub offset_from: Option<PathBuf>,
 }
 
 pub(super) fn run(args: &ValidateArgs, out: &mut dyn Write) -> anyhow::Result<()> {
     if let Some(case) = &args.dynamic {
-        return dynamic(case, args.seeds, out);
+        return dynamic(case, args.offset_from.as_deref(), args.seeds, out);
     }
     let data = args.data.clone().unwrap_or_else(default_data_dir);
     let c = hanyang::compare(&data, args.seeds)?;
@@ -118,8 +122,13 @@ pub(super) fn run(args: &ValidateArgs, out: &mut dyn Write) -> anyhow::Result<()
     Ok(())
 }
 
-fn dynamic(case: &std::path::Path, seeds: u64, out: &mut dyn Write) -> anyhow::Result<()> {
-    let c = crate::validate::dynamic::compare_dynamic(case, seeds)?;
+fn dynamic(
+    case: &std::path::Path,
+    offset_case: Option<&std::path::Path>,
+    seeds: u64,
+    out: &mut dyn Write,
+) -> anyhow::Result<()> {
+    let c = crate::validate::dynamic::compare_dynamic(case, seeds, offset_case)?;
     writeln!(
         out,
         "Hanyang dynamic {} against its walk simulated in {} ({} runs of {:.0} s)",
@@ -132,6 +141,17 @@ fn dynamic(case: &std::path::Path, seeds: u64, out: &mut dyn Write) -> anyhow::R
         out,
         "horizontal position error per band of the tag's distance from the array centre; no range or bias calibration on either side"
     )?;
+    if let Some(o) = &c.offset {
+        writeln!(
+            out,
+            "antenna-delay offset fitted on {}: its median range error reads {:+.3} m real, {:+.3} m simulated with the preset's {:+.3} m, so the walk is simulated with {:+.3} m",
+            o.case.display(),
+            o.real_median_m,
+            o.simulated_median_m,
+            o.preset_m,
+            o.offset_m
+        )?;
+    }
     writeln!(out, "{HANYANG_DATA}")?;
     writeln!(out)?;
     write!(out, "{}", c.markdown())?;

@@ -45,16 +45,10 @@ pub enum ReplayError {
 /// A tag moving faster than this between frames is a gap in the track, not motion, m/s.
 const MAX_TRACK_SPEED_M_S: f64 = 10.0;
 
-/// Fits a per-anchor range calibration from a log's ranges against its truth. Each range is paired
-/// with the tag where it was at the range's own time: the frame's truth moved on by the track's
-/// velocity from the neighbouring frames. With `level_bias` (the chip's range bias against the
-/// first-path level) it is removed by each range's level before the fit, and kept in the calibration.
-pub fn fit_range_calibration(
-    log: &RangeLog,
-    level_bias: Option<RangeBiasTable>,
-) -> Result<RangeCalibration, ReplayError> {
-    let fail = |e: LocalizeError| ReplayError::Localize(e, log.source.clone());
-    let layout = AnchorLayout::new(log.anchors.clone()).map_err(fail)?;
+/// Each range of `log` paired with the tag where it was at the range's own time: the frame's truth
+/// moved on by the track's velocity from the neighbouring frames (frames without truth, or where the
+/// track jumps, give none).
+pub fn ranges_against_truth(log: &RangeLog) -> Vec<RangeSample> {
     let frames = &log.frames;
     let mut samples = Vec::new();
     for (k, f) in frames.iter().enumerate() {
@@ -83,6 +77,20 @@ pub fn fit_range_calibration(
             }
         }
     }
+    samples
+}
+
+/// Fits a per-anchor range calibration from a log's ranges against its truth. Each range is paired
+/// with the tag where it was at the range's own time: the frame's truth moved on by the track's
+/// velocity from the neighbouring frames. With `level_bias` (the chip's range bias against the
+/// first-path level) it is removed by each range's level before the fit, and kept in the calibration.
+pub fn fit_range_calibration(
+    log: &RangeLog,
+    level_bias: Option<RangeBiasTable>,
+) -> Result<RangeCalibration, ReplayError> {
+    let fail = |e: LocalizeError| ReplayError::Localize(e, log.source.clone());
+    let layout = AnchorLayout::new(log.anchors.clone()).map_err(fail)?;
+    let samples = ranges_against_truth(log);
     if samples.is_empty() {
         return Err(fail(LocalizeError::InvalidParameter {
             name: "range calibration",

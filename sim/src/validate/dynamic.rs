@@ -7,6 +7,11 @@
 //! Both sides run without a range calibration and without the component-wise method's initial bias
 //! calibration; the real side's truth is the track interpolated at each frame (see
 //! [`crate::replay::input::hanyang`]), the simulated side's the tag's true position at each update.
+//!
+//! The `dw1000` preset's antenna-delay offset was fitted on the static data set's devices, not on
+//! these; a case of the same devices (another trajectory or condition) can stand in for the
+//! antenna-delay calibration a user makes: the offset is moved by the difference between that case's
+//! real and simulated median range error, and the compared case is left out of the fit.
 
 use std::path::{Path, PathBuf};
 
@@ -43,6 +48,21 @@ pub struct Band {
     pub simulated: Vec<Option<ErrorSummary>>,
 }
 
+/// The antenna-delay offset fitted on another case of the same devices.
+#[derive(Debug, Clone, PartialEq)]
+pub struct HeldOutOffset {
+    /// The case it was fitted on.
+    pub case: PathBuf,
+    /// That case's median range error against its track, m.
+    pub real_median_m: f64,
+    /// The same of its walk simulated with the preset, m.
+    pub simulated_median_m: f64,
+    /// The preset's offset, m.
+    pub preset_m: f64,
+    /// The offset the compared case is simulated with, m.
+    pub offset_m: f64,
+}
+
 /// A case compared.
 #[derive(Debug, Clone, PartialEq)]
 pub struct DynamicComparison {
@@ -56,6 +76,22 @@ pub struct DynamicComparison {
     pub methods: Vec<String>,
     /// Bands with data on either side, ascending.
     pub bands: Vec<Band>,
+    /// The offset held out, when it was fitted on another case.
+    pub offset: Option<HeldOutOffset>,
+}
+
+/// Every simulated range's error (range − true range), m.
+#[derive(Debug, Default)]
+struct RangeErrors(Vec<f64>);
+
+impl Observer for RangeErrors {
+    fn link(&mut self, link: &crate::channel::LinkOutcome, _: &crate::channel::LinkPoses) {
+        if let Some(r) = link.range_m {
+            self.0.push(r - link.true_range_m);
+        }
+    }
+
+    fn update(&mut self, _: &UpdateResult, _: &World) {}
 }
 
 /// Errors by band: `[band][method]` → horizontal errors, m.
@@ -92,9 +128,78 @@ fn specs() -> Vec<EstimatorSpec> {
     METHODS.iter().map(|m| EstimatorSpec::named(m)).collect()
 }
 
+/// The walk of the case in `case_dir` (its anchors and track) in [`WORLD`], with the antenna-delay
+/// offset `offset_m` instead of the preset's when given.
+fn scenario_of(
+    case_dir: &Path,
+    anchors: &[Point3<f64>],
+    offset_m: Option<f64>,
+) -> Result<Scenario, DataError> {
+    let track = case_dir.join("trajectory.csv");
+    let path = RecordedPath::read(&track).map_err(DataError::Simulation)?;
+    let mut config: crate::scenario::ScenarioConfig =
+        toml::from_str(WORLD_TEXT).map_err(|e| DataError::Simulation(format!("{WORLD}: {e}")))?;
+    config.robot.anchors = anchors.iter().map(|a| [a.x, a.y, a.z]).collect();
+    config.robot.anchor_yaw_deg = None;
+    config.person.path = PathConfig::Recorded {
+        file: std::path::absolute(&track)
+            .unwrap_or(track.clone())
+            .display()
+            .to_string(),
+    };
+    config.duration_s = path.duration_s();
+    if let Some(offset) = offset_m {
+        let mut pair_error = config.channel.resolve().pair_error;
+        pair_error.common_bias_m = offset;
+        config.channel.pair_error = Some(pair_error);
+    }
+    Scenario::from_config(config, Path::new(WORLD))
+        .map_err(|e| DataError::Simulation(e.to_string()))
+}
+
+/// The offset fitted on the case in `other`: the preset's, moved by that case's real median range
+/// error less its simulated one (`seeds` runs of its walk).
+fn offset_from(other: &Path, seeds: u64) -> Result<HeldOutOffset, DataError> {
+    let log = read_hanyang(other).map_err(|e| DataError::Simulation(e.to_string()))?;
+    let mut real: Vec<f64> = crate::replay::ranges_against_truth(&log)
+        .iter()
+        .map(|s| s.range - (s.tag - log.anchors[s.anchor]).norm())
+        .collect();
+    let scenario = scenario_of(other, &log.anchors, None)?;
+    let mut simulated = RangeErrors::default();
+    for seed in 1..=seeds {
+        let mut sim = Simulation::with_estimators(&scenario, seed, &[EstimatorSpec::named("ls")])
+            .map_err(|e| DataError::Simulation(e.to_string()))?;
+        sim.run(scenario.config.duration_s, &mut simulated);
+    }
+    let median = |v: &mut Vec<f64>, what: &str| {
+        uwb_localize::math::median(v).ok_or_else(|| {
+            DataError::Simulation(format!(
+                "{}: no {what} ranges to fit the offset on",
+                other.display()
+            ))
+        })
+    };
+    let real_median_m = median(&mut real, "real")?;
+    let simulated_median_m = median(&mut simulated.0, "simulated")?;
+    let preset_m = scenario.config.channel.resolve().pair_error.common_bias_m;
+    Ok(HeldOutOffset {
+        case: other.to_path_buf(),
+        real_median_m,
+        simulated_median_m,
+        preset_m,
+        offset_m: preset_m + real_median_m - simulated_median_m,
+    })
+}
+
 /// Compares the case in `case_dir` (a Hanyang `Dynamic_measurements/<condition>/<trajectory>/<case>`
-/// folder) with `seeds` simulated runs of its walk in [`WORLD`] (with the case's anchors and track).
-pub fn compare_dynamic(case_dir: &Path, seeds: u64) -> Result<DynamicComparison, DataError> {
+/// folder) with `seeds` simulated runs of its walk in [`WORLD`] (with the case's anchors and track);
+/// with `offset_case`, the antenna-delay offset is fitted on that other case of the same devices.
+pub fn compare_dynamic(
+    case_dir: &Path,
+    seeds: u64,
+    offset_case: Option<&Path>,
+) -> Result<DynamicComparison, DataError> {
     let log = read_hanyang(case_dir).map_err(|e| DataError::Simulation(e.to_string()))?;
     let anchors: Vec<Point3<f64>> = log.anchors.clone();
     let centre = anchors.iter().fold(Point2::origin(), |c, a| {
@@ -116,21 +221,8 @@ pub fn compare_dynamic(case_dir: &Path, seeds: u64) -> Result<DynamicComparison,
     }
 
     // The walk simulated.
-    let track = case_dir.join("trajectory.csv");
-    let path = RecordedPath::read(&track).map_err(DataError::Simulation)?;
-    let mut config: crate::scenario::ScenarioConfig =
-        toml::from_str(WORLD_TEXT).map_err(|e| DataError::Simulation(format!("{WORLD}: {e}")))?;
-    config.robot.anchors = anchors.iter().map(|a| [a.x, a.y, a.z]).collect();
-    config.robot.anchor_yaw_deg = None;
-    config.person.path = PathConfig::Recorded {
-        file: std::path::absolute(&track)
-            .unwrap_or(track.clone())
-            .display()
-            .to_string(),
-    };
-    config.duration_s = path.duration_s();
-    let scenario = Scenario::from_config(config, Path::new(WORLD))
-        .map_err(|e| DataError::Simulation(e.to_string()))?;
+    let offset = offset_case.map(|o| offset_from(o, seeds)).transpose()?;
+    let scenario = scenario_of(case_dir, &anchors, offset.as_ref().map(|o| o.offset_m))?;
     let mut simulated = Banded {
         centre,
         ..Default::default()
@@ -165,6 +257,7 @@ pub fn compare_dynamic(case_dir: &Path, seeds: u64) -> Result<DynamicComparison,
         duration_s: scenario.config.duration_s,
         methods: METHODS.iter().map(|m| m.to_string()).collect(),
         bands,
+        offset,
     })
 }
 
