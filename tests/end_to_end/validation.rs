@@ -151,4 +151,8 @@ fn a_held_out_antenna_delay_offset_brings_the_simulated_walk_onto_the_real_one()
     );
     let e = crate::uwbsim(&["validate", "--offset-from", nlos.to_str().unwrap()]).unwrap_err();
     assert!(e.contains("--dynamic"), "{e}");
+    let mut same = vec!["validate", "--dynamic", los.to_str().unwrap()];
+    same.extend(["--offset-from", los.to_str().unwrap()]);
+    let e = crate::uwbsim(&same).unwrap_err();
+    assert!(e.contains("another case") && e.lines().count() == 1, "{e}");
 }

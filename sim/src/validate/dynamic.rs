@@ -221,6 +221,16 @@ pub fn compare_dynamic(
     }
 
     // The walk simulated.
+    let same = |o: &Path| match (o.canonicalize(), case_dir.canonicalize()) {
+        (Ok(a), Ok(b)) => a == b,
+        _ => o == case_dir,
+    };
+    if let Some(o) = offset_case.filter(|o| same(o)) {
+        return Err(DataError::Simulation(format!(
+            "{}: the offset is fitted on another case than the one compared (a fit judged on its own data says nothing)",
+            o.display()
+        )));
+    }
     let offset = offset_case.map(|o| offset_from(o, seeds)).transpose()?;
     let scenario = scenario_of(case_dir, &anchors, offset.as_ref().map(|o| o.offset_m))?;
     let mut simulated = Banded {
