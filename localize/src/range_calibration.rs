@@ -398,7 +398,7 @@ impl RangeCalibration {
                     .map(|s| {
                         (
                             s.tag,
-                            s.range - level_bias_m(&options.level_bias, s.fp_level_dbm),
+                            s.range - level_bias_m(options.level_bias.as_ref(), s.fp_level_dbm),
                         )
                     })
                     .collect();
@@ -685,7 +685,7 @@ pub struct RangeCorrection {
 }
 
 /// The bias `table` gives a range of first-path level `fp_dbm` (0 without either).
-fn level_bias_m(table: &Option<RangeBiasTable>, fp_dbm: Option<Real>) -> Real {
+fn level_bias_m(table: Option<&RangeBiasTable>, fp_dbm: Option<Real>) -> Real {
     match (table, fp_dbm) {
         (Some(t), Some(fp)) if fp.is_finite() => t.bias_m(fp),
         _ => 0.0,
@@ -697,7 +697,7 @@ impl RangeCorrection {
     /// the calibration removes it (0 otherwise, or without levels). Add it to [`Self::bias`] or
     /// [`Self::bias_facing`], which depend on where the tag is.
     pub fn level_bias(&self, levels: Option<&SignalLevels>) -> Real {
-        level_bias_m(&self.level_bias, levels.map(|l| l.fp_dbm))
+        level_bias_m(self.level_bias.as_ref(), levels.map(|l| l.fp_dbm))
     }
 
     /// The bias of anchor `i`'s range to a tag at `tag` (robot frame), m, the person facing away.

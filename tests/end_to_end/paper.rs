@@ -132,6 +132,11 @@ fn bad_arguments_are_refused_with_a_message() {
         err.contains("gate") && err.contains("unknown parameter"),
         "{err}"
     );
+    let err = uwbsim(&["paper", "--ekf", "range_calibration=false"]).unwrap_err();
+    assert!(
+        err.contains("range_calibration") && err.contains("not a paper"),
+        "{err}"
+    );
     let err = uwbsim(&["paper", "--ekf", "slow_accel_psd=0.5"]).unwrap_err();
     assert!(
         err.contains("slow_accel_psd") && err.contains("quietest"),

@@ -47,6 +47,12 @@ fn parse_ekf_params(text: &str) -> Result<EkfParams, String> {
         };
         spec.params.insert(key.trim().to_string(), value);
     }
+    if spec.params.contains_key(registry::RANGE_CALIBRATION) {
+        return Err(format!(
+            "{}: not a paper --ekf parameter (the EKF row always removes the biases the paper's four calibration points show)",
+            registry::RANGE_CALIBRATION
+        ));
+    }
     let (params, _) = registry::ekf_params(&spec).map_err(|e| e.to_string())?;
     Ok(params)
 }
