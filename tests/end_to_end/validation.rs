@@ -48,6 +48,24 @@ fn a_preset_fitted_on_two_heights_predicts_the_third() {
     }
 }
 
+/// The RX − FP level gap the chip's formulas read from the simulated channel impulse response over
+/// the Hanyang site's open ground is within 1.5 dB of the measured LOS gap's median in every 10 m band
+/// (the data's own `RSSI(dBm)` − `RSSI_fp(dBm)`; 5 seeded device sets).
+#[test]
+fn the_cirs_level_gap_matches_hanyang_los() {
+    let gaps = hanyang::level_gaps(&default_data_dir(), 5).unwrap();
+    assert_eq!(gaps.bands.len(), 6);
+    for b in &gaps.bands {
+        assert!(
+            (b.from_cir - b.measured_los).abs() <= 1.5,
+            "{:?}: from the CIR {} dB vs measured {} dB",
+            b.band_m,
+            b.from_cir,
+            b.measured_los
+        );
+    }
+}
+
 /// The NLOS excess over LOS in Kolakowski's flat is of the size measured (medians within 30 %),
 /// simulated on the same placements in the flat transcribed from the floor plan, and the placements
 /// without a direct path read longer than the NLOS ones, as measured. (Their size is not reached: the

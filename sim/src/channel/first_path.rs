@@ -433,13 +433,9 @@ impl FirstPathSearch {
         // The accumulator's many draws come from a generator of their own, seeded from the exchange's
         // stream: one draw there, and the per-tap draws without its indirection.
         let mut draws = super::cir::cir_rng(rng);
-        acc.add_tail(
-            &cfg.environment.tail(los),
-            direct_at,
-            reference_dbm,
-            traced_mw,
-            &mut draws,
-        );
+        if let Some(tail) = cfg.environment.tail(los) {
+            acc.add_tail(&tail, direct_at, reference_dbm, traced_mw, &mut draws);
+        }
         acc.add_noise(cfg.tap_noise_dbm(), &mut draws);
         let d = acc.diagnose(cfg, budget.prf).ok_or(())?;
         if params.dropouts && !budget.is_detected(d.levels.rx_dbm) {

@@ -115,7 +115,7 @@ pub(super) fn run(args: &ValidateArgs, out: &mut dyn Write) -> anyhow::Result<()
     )?;
     writeln!(
         out,
-        "of results/1.log (LOS), 6.log (NLOS) and 3.log (NDP NLOS), medians per exchange; fitted on 1.log: the dynamic-range floor"
+        "of results/1.log (LOS), 6.log (NLOS) and 3.log (NDP NLOS), medians per exchange; fitted on 1.log: the dynamic-range floor and the fraction of the first path's peak FP_INDEX is reported at"
     )?;
     writeln!(out)?;
     write!(out, "{}", crate::validate::kolakowski_cir::markdown(&c))?;

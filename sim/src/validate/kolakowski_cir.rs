@@ -5,7 +5,8 @@
 //! simulated in the transcribed flat with the CIR on, and the features NLOS detectors use
 //! ([`CirFeatures`]) are compared per label, the medians over the exchanges.
 //!
-//! What was fitted on these logs: the accumulator's dynamic-range floor (on `1.log`); the pulse shape
+//! What was fitted on these logs: the accumulator's dynamic-range floor and the fraction of the first
+//! path's peak at which the chip reports its index (both on `1.log`); the pulse shape
 //! follows from the bandwidth and is only compared with them (see `channel::cir::pulse`).
 
 use std::path::Path;
@@ -31,6 +32,8 @@ const DUMP_TAPS: usize = 1016;
 pub struct LoggedCir {
     /// HLP: the first-path index, taps.
     pub fp_index: f64,
+    /// NTH: the leading-edge detection threshold, magnitude.
+    pub threshold: f64,
     /// Magnitudes of the 1016 taps.
     pub magnitudes: Vec<f64>,
 }
@@ -49,7 +52,7 @@ pub fn read_log(file: &Path) -> Result<(Vec<LoggedCir>, usize), DataError> {
     };
     let mut out = Vec::new();
     let mut skipped = 0;
-    let mut fp: Option<f64> = None;
+    let mut fp: Option<(f64, f64)> = None;
     let mut taps: Option<Vec<f64>> = None;
     for (i, line) in text.lines().enumerate() {
         if line.starts_with("RX OK") {
@@ -60,12 +63,20 @@ pub fn read_log(file: &Path) -> Result<(Vec<LoggedCir>, usize), DataError> {
             let end = rest
                 .find(')')
                 .ok_or_else(|| bad(i + 1, "unclosed HLP(…)"))?;
-            fp = Some(
-                rest[..end]
-                    .trim()
-                    .parse()
-                    .map_err(|_| bad(i + 1, "HLP is not a number"))?,
-            );
+            let index = rest[..end]
+                .trim()
+                .parse()
+                .map_err(|_| bad(i + 1, "HLP is not a number"))?;
+            let at = line
+                .find("NTH(")
+                .ok_or_else(|| bad(i + 1, "RX OK line without NTH(…)"))?;
+            let rest = &line[at + 4..];
+            let end = rest
+                .find(')')
+                .ok_or_else(|| bad(i + 1, "unclosed NTH(…)"))?;
+            let threshold = u32::from_str_radix(rest[..end].trim(), 16)
+                .map_err(|_| bad(i + 1, "NTH is not a hexadecimal number"))?;
+            fp = Some((index, f64::from(threshold)));
         } else if let Some(n) = line.strip_prefix("Accum Len ") {
             if n.trim() != DUMP_TAPS.to_string() {
                 return Err(bad(i + 1, "expected an accumulator of 1016 taps"));
@@ -83,8 +94,9 @@ pub fn read_log(file: &Path) -> Result<(Vec<LoggedCir>, usize), DataError> {
             if t.len() == DUMP_TAPS {
                 let magnitudes = taps.take().unwrap_or_default();
                 match fp.take() {
-                    Some(fp_index) => out.push(LoggedCir {
+                    Some((fp_index, threshold)) => out.push(LoggedCir {
                         fp_index,
+                        threshold,
                         magnitudes,
                     }),
                     None => skipped += 1,
@@ -225,4 +237,42 @@ pub fn markdown(rows: &[LabelCir]) -> String {
         );
     }
     s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::channel::cir::LeadingEdge;
+
+    /// The chip's reported first-path index (HLP) against the leading edge the simulated chip finds
+    /// on the same accumulator with the chip's own threshold (NTH): in each of the three logs (LOS,
+    /// NLOS, NDP NLOS; the fraction was read off the LOS one) HLP lies within 0.1 tap of it in the
+    /// median and within 0.3 tap in 90 % of the exchanges, whereas the threshold crossing itself lies
+    /// 0.8–1.3 taps before HLP.
+    #[test]
+    fn the_reported_edge_is_the_chips_first_path_index() {
+        let dir = super::super::default_data_dir().join("kolakowski-uwb-cirs-2018/results");
+        for (id, label) in LOGS {
+            let (logged, _) = read_log(&dir.join(format!("{id}.log"))).unwrap();
+            let mut off: Vec<f64> = Vec::new();
+            let mut crossing: Vec<f64> = Vec::new();
+            for c in &logged {
+                let edge = LeadingEdge::find(&c.magnitudes, WINDOW_START, c.threshold).unwrap();
+                off.push((c.fp_index - edge.fp_index).abs());
+                crossing.push(c.fp_index - edge.crossing);
+            }
+            off.sort_by(f64::total_cmp);
+            let median = off[off.len() / 2];
+            let p90 = off[off.len() * 9 / 10];
+            let early = uwb_localize::math::median(&mut crossing).unwrap();
+            assert!(
+                median <= 0.1 && p90 <= 0.3,
+                "{label}: |HLP − edge| median {median}, p90 {p90}"
+            );
+            assert!(
+                (0.7..=1.4).contains(&early),
+                "{label}: crossing {early} taps before HLP"
+            );
+        }
+    }
 }

@@ -37,7 +37,10 @@ pub enum Environment {
     Outdoor,
     /// Industrial halls (CM7 LOS, CM8 NLOS).
     Industrial,
-    /// Open outdoor, farm land (CM9, measured NLOS only: used for both).
+    /// Open outdoor, farm land (CM9, measured NLOS only). Line-of-sight links get no diffuse tail:
+    /// an NLOS set's response carries the whole path gain, which beside an unobstructed direct path
+    /// would add up to as much energy again; over open ground the traced ground bounce is their
+    /// multipath.
     OpenOutdoor,
 }
 
@@ -124,8 +127,8 @@ pub struct TailModel {
 
 impl Environment {
     /// The parameter set of this environment in line of sight (`los`) or not (Molisch et al. 2006,
-    /// Table I).
-    pub fn tail(self, los: bool) -> TailModel {
+    /// Table I); `None` where the class has no line-of-sight set and the link is in line of sight.
+    pub fn tail(self, los: bool) -> Option<TailModel> {
         let m =
             |cluster_rate, clusters_mean, rays, cluster_decay, ray_decay, k_gamma, sigma, first| {
                 TailModel {
@@ -146,7 +149,7 @@ impl Environment {
             beta,
         };
         use FirstCluster::*;
-        match (self, los) {
+        Some(match (self, los) {
             (Self::Residential, true) => m(
                 0.047,
                 3.0,
@@ -231,7 +234,8 @@ impl Environment {
                     },
                 )
             },
-            (Self::OpenOutdoor, _) => m(
+            (Self::OpenOutdoor, true) => return None,
+            (Self::OpenOutdoor, false) => m(
                 0.0305,
                 3.31,
                 Rays::Poisson(0.0225),
@@ -241,7 +245,7 @@ impl Environment {
                 3.0,
                 Delayed,
             ),
-        }
+        })
     }
 }
 
@@ -395,7 +399,7 @@ mod tests {
     /// shape (1 − χ·e^(−τ/γ_rise))·e^(−τ/γ₁) with χ = 0.99, γ_rise = 4 ns, γ₁ = 19.7 ns.
     #[test]
     fn the_rising_first_cluster_follows_its_closed_form() {
-        let model = Environment::Industrial.tail(false);
+        let model = Environment::Industrial.tail(false).unwrap();
         assert!(model.is_dense() && !model.starts_with_the_direct_path());
         let mut sink = Collect::default();
         model.draw(10.0, 200, &mut stream_rng(1, 0, 0), &mut sink);
@@ -430,15 +434,16 @@ mod tests {
             (mean - expected).abs() / expected < 0.01,
             "{mean} vs {expected}"
         );
-        assert!(!Environment::Residential.tail(true).is_dense());
-        assert!(Environment::Office.tail(true).is_dense());
+        assert!(!Environment::Residential.tail(true).unwrap().is_dense());
+        assert!(Environment::Office.tail(true).unwrap().is_dense());
+        assert!(Environment::OpenOutdoor.tail(true).is_none());
     }
 
     /// Line-of-sight clusters start at the direct path and leave its ray out; the mean number of
     /// clusters is the set's L̄ where the window holds them all (residential LOS: 3).
     #[test]
     fn clusters_are_poisson_in_number() {
-        let model = Environment::Residential.tail(true);
+        let model = Environment::Residential.tail(true).unwrap();
         let mut rng = stream_rng(3, 0, 0);
         let (mut first, mut runs) = (f64::INFINITY, 0);
         let mut total = 0usize;

@@ -21,9 +21,11 @@
 //! in power), scaled with the signal, plus the receiver's dynamic-range floor, [`DYNAMIC_RANGE_DB`]
 //! below the peak tap's power. The leading-edge detector takes the first tap whose
 //! magnitude reaches NTM times the noise SD estimated from the taps before the first path (LDE_CFG1),
-//! interpolates FP_INDEX on the rising edge, and the path whose pulse peaks there is the first path:
-//! an attenuated direct path under the threshold is missed and a later one taken, and a weak one
-//! above it is found even below the packet sensitivity.
+//! and the path whose pulse rises there is the first path: an attenuated direct path under the
+//! threshold is missed and a later one taken, and a weak one above it is found even below the packet
+//! sensitivity. The chip reports that edge (FP_INDEX, and the first-path amplitudes after it) not at
+//! the threshold but where the rise reaches half the first path's peak ([`FP_INDEX_FRACTION`]), as
+//! its accumulator dumps show.
 //!
 //! The accumulator is synthesised over a window of [`WINDOW_TAPS`] taps from [`WINDOW_START`],
 //! with the direct path's delay at [`FIRST_PATH_TAP`] (where the chip places the first path: 745–753
@@ -72,6 +74,14 @@ pub const AGC_PEAK: f64 = 15_000.0;
 /// NLOS logs −42 to −44), the same as the Hanyang DWM1001 logs at 2 m (−41.3 dB, from STD_NOISE and
 /// FirstPathAmp2). It puts the leading-edge threshold at 7–12 % of the peak, as the logs' NTH does.
 pub const DYNAMIC_RANGE_DB: f64 = 41.0;
+
+/// The fraction of the first path's peak magnitude at which the chip reports its leading edge,
+/// FP_INDEX: a constant-fraction point on the rise, below which the threshold only detects. Fitted
+/// on the Kolakowski LOS accumulator dumps (`1.log`: the magnitude at HLP, interpolated, over the
+/// first local maximum after the NTH crossing, median 0.49, 5–95 % 0.44–0.58); the NLOS and NDP
+/// logs (`6.log`, `3.log`), with thresholds at 7 % of the peak instead of 12 %, give 0.52 and 0.52,
+/// and there HLP lies within 0.04 taps (median) of the half-maximum point so found.
+pub const FP_INDEX_FRACTION: f64 = 0.5;
 
 /// Taps after the leading edge within which its pulse's peak is looked for.
 const PEAK_SEARCH_TAPS: usize = 6;
@@ -149,8 +159,13 @@ pub fn level_dbm(energy: f64, rxpacc: u32, prf: Prf) -> f64 {
 /// The registers the DW1000 fills from its accumulator, as it computes them.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct CirDiagnostics {
-    /// FP_INDEX: the leading edge, accumulator taps (fractional).
+    /// FP_INDEX: the leading edge as the chip reports it, accumulator taps (fractional): where the
+    /// rise to the first path's peak passes [`FP_INDEX_FRACTION`] of it.
     pub fp_index: f64,
+    /// Where the magnitude first crosses the detection threshold NTM × STD_NOISE, accumulator taps
+    /// (fractional): what decides which path the edge is (not a register).
+    #[serde(skip)]
+    pub threshold_index: f64,
     /// FP_AMPL1..3: magnitudes at floor(FP_INDEX) + 1, + 2, + 3.
     pub fp_ampl: [f64; 3],
     /// CIR_PWR: Σ|h|² / 2^17 from the leading edge on.
@@ -174,9 +189,10 @@ impl CirDiagnostics {
     }
 
     /// True when a path whose pulse is centred at window position `at` may be the one the edge
-    /// belongs to: its centre lies within the lead of a pulse's threshold crossing after the edge.
+    /// belongs to: its centre lies within the lead of a pulse's threshold crossing after the
+    /// crossing.
     pub fn is_edge_of(&self, at: f64) -> bool {
-        let edge = self.fp_index - WINDOW_START as f64;
+        let edge = self.threshold_index - WINDOW_START as f64;
         (edge - EDGE_LAG_TAPS..=edge + EDGE_LEAD_TAPS).contains(&at)
     }
 }
@@ -203,8 +219,9 @@ pub struct Accumulator {
     rays: Vec<(f64, f64)>,
     /// The dense tail's draws per tap before the pulse's band limit.
     white: Vec<[f64; 2]>,
-    /// |h|² per tap, for the leading-edge search.
+    /// |h|² and |h| per tap, for the leading-edge search.
     powers: Vec<f64>,
+    magnitudes: Vec<f64>,
     /// Amplitude per √mW: N·10^(A/20).
     scale: f64,
 }
@@ -220,6 +237,7 @@ impl Default for Accumulator {
             rays: Vec::new(),
             white: vec![[0.0; 2]; WINDOW_TAPS + 2 * HALF_WIDTH],
             powers: Vec::with_capacity(WINDOW_TAPS),
+            magnitudes: Vec::with_capacity(WINDOW_TAPS),
             scale: 0.0,
         }
     }
@@ -238,6 +256,54 @@ impl environment::TailSink for Sink<'_> {
     }
     fn ray(&mut self, at: f64, p: f64) {
         self.rays.push((at, p));
+    }
+}
+
+/// The fractional position where the magnitude rises through `level` between taps `at − 1` and `at`
+/// (`mag(at) ≥ level`), interpolated linearly.
+fn interpolate(at: usize, level: f64, mag: &impl Fn(usize) -> f64) -> f64 {
+    let (below, above) = (mag(at - 1), mag(at));
+    if above > below {
+        (at - 1) as f64 + ((level - below) / (above - below)).clamp(0.0, 1.0)
+    } else {
+        at as f64
+    }
+}
+
+/// The leading edge of an accumulator as the chip finds and reports it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LeadingEdge {
+    /// Where the magnitude first reaches the detection threshold, taps (fractional).
+    pub crossing: f64,
+    /// The first local maximum after the crossing (within [`PEAK_SEARCH_TAPS`]): the peak of the
+    /// pulse whose edge it is, tap.
+    pub peak: usize,
+    /// FP_INDEX: where the rise to that peak passes [`FP_INDEX_FRACTION`] of it, taps (fractional),
+    /// searched back from the peak through the taps at or above that level.
+    pub fp_index: f64,
+}
+
+impl LeadingEdge {
+    /// The edge of magnitudes `mag` (one per tap) against `threshold`, searched from tap `from`
+    /// (at least 1); `None` when no tap reaches it.
+    pub fn find(mag: &[f64], from: usize, threshold: f64) -> Option<Self> {
+        let from = from.max(1);
+        let edge = (from..mag.len()).find(|&i| mag[i] >= threshold)?;
+        let at = |i: usize| mag[i];
+        let mut peak = edge;
+        while peak + 1 < mag.len().min(edge + PEAK_SEARCH_TAPS) && mag[peak + 1] > mag[peak] {
+            peak += 1;
+        }
+        let level = FP_INDEX_FRACTION * mag[peak];
+        let mut rise = peak;
+        while rise > from && mag[rise - 1] >= level {
+            rise -= 1;
+        }
+        Some(Self {
+            crossing: interpolate(edge, threshold, &at),
+            peak,
+            fp_index: interpolate(rise, level, &at),
+        })
     }
 }
 
@@ -398,21 +464,17 @@ impl Accumulator {
         self.powers.clear();
         self.powers
             .extend(self.taps.iter().map(|[re, im]| re * re + im * im));
-        let powers = &self.powers;
-        let mag = |i: usize| powers[i].sqrt();
+        self.magnitudes.clear();
+        self.magnitudes.extend(self.powers.iter().map(|p| p.sqrt()));
+        let (powers, mags) = (&self.powers, &self.magnitudes);
+        let mag = |i: usize| mags[i];
         let noise_power: f64 = powers[..NOISE_TAPS].iter().sum();
         let std_noise = (noise_power / (2.0 * NOISE_TAPS as f64)).sqrt();
-        let threshold = config.ntm * std_noise;
-        let threshold2 = threshold * threshold;
-        let edge = (NOISE_TAPS..WINDOW_TAPS).find(|&i| powers[i] >= threshold2)?;
-        let (below, above) = (mag(edge - 1), mag(edge));
-        let fp = (edge - 1) as f64 + ((threshold - below) / (above - below)).clamp(0.0, 1.0);
-        // The first local maximum after the edge: the peak of the pulse whose leading edge it is.
-        let mut peak = edge;
-        while peak + 1 < WINDOW_TAPS.min(edge + PEAK_SEARCH_TAPS) && powers[peak + 1] > powers[peak]
-        {
-            peak += 1;
-        }
+        let LeadingEdge {
+            crossing,
+            peak,
+            fp_index: fp,
+        } = LeadingEdge::find(mags, NOISE_TAPS, config.ntm * std_noise)?;
         let peak_amplitude = mag(peak);
         let peak_index = if peak > 0 && peak + 1 < WINDOW_TAPS {
             // The vertex of the parabola through the peak and its neighbours.
@@ -427,10 +489,11 @@ impl Accumulator {
             let i = base + k + 1;
             if i < WINDOW_TAPS { mag(i) } else { 0.0 }
         });
-        let energy: f64 = powers[base..].iter().sum();
+        let energy: f64 = powers[crossing.floor() as usize..].iter().sum();
         let fp_energy: f64 = fp_ampl.iter().map(|f| f * f).sum();
         Some(CirDiagnostics {
             fp_index: WINDOW_START as f64 + fp,
+            threshold_index: WINDOW_START as f64 + crossing,
             fp_ampl,
             cir_power: energy / 131_072.0,
             rxpacc: config.rxpacc,
@@ -517,7 +580,34 @@ mod tests {
         assert_eq!(d.rxpacc, 230);
     }
 
-    /// FP_INDEX is where the pulse a·exp(−(t − c)²/2σ²) crosses NTM × STD_NOISE: between the two
+    /// FP_INDEX is the half-maximum point of a lone pulse's rise: where a·exp(−(t − c)²/2σ²) falls to
+    /// half the largest tap's magnitude p, t = c − σ·√(2·ln(a / (p/2))), interpolated linearly
+    /// between the two taps around it, to within the noise's share.
+    #[test]
+    fn the_reported_edge_is_where_the_pulse_reaches_half_its_peak() {
+        let sd = pulse::pulse_sd_s(499.2e6) / TAP_S;
+        for (seed, at) in [(1, 32.0), (2, 40.25), (3, 51.5), (4, 60.75), (5, 44.9)] {
+            let mut acc = accumulate(&[(at, -82.0)], seed);
+            let d = acc.diagnose(&config(), Prf::Mhz16).unwrap();
+            let g = |t: f64| (-0.5 * ((t - at) / sd).powi(2)).exp();
+            let peak = g(at.round());
+            let exact = at - sd * (2.0 * (1.0 / (0.5 * peak)).ln()).sqrt();
+            let below = exact.floor();
+            let interpolated = below + (0.5 * peak - g(below)) / (g(below + 1.0) - g(below));
+            let edge = d.fp_index - WINDOW_START as f64;
+            assert!(
+                (edge - interpolated).abs() < 0.05,
+                "{at}: FP_INDEX {edge} vs {interpolated}"
+            );
+            assert!(
+                (edge - exact).abs() < 0.15,
+                "{at}: FP_INDEX {edge} vs {exact}"
+            );
+            assert!(d.threshold_index < d.fp_index);
+        }
+    }
+
+    /// The detection threshold is where the pulse a·exp(−(t − c)²/2σ²) crosses NTM × STD_NOISE: between the two
     /// taps around t = c − σ·√(2·ln(a / threshold)), interpolated linearly (on the pulse's convex foot
     /// that falls up to a third of a tap early at these levels, 0.21–0.35 tap for a/threshold
     /// 10–300), to within the noise's share.
@@ -538,7 +628,7 @@ mod tests {
             let g = |t: f64| a * (-0.5 * ((t - at) / sd).powi(2)).exp();
             let below = crossing.floor();
             let interpolated = below + (threshold - g(below)) / (g(below + 1.0) - g(below));
-            let edge = d.fp_index - WINDOW_START as f64;
+            let edge = d.threshold_index - WINDOW_START as f64;
             assert!(
                 (edge - interpolated).abs() < 0.1,
                 "{at}: edge {edge} vs {interpolated}"
