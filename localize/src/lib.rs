@@ -49,6 +49,7 @@ mod error;
 mod estimate;
 mod estimator;
 mod frame;
+pub mod gap_bias;
 mod layout;
 pub mod level_bias;
 pub mod ls;

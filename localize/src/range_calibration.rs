@@ -35,6 +35,7 @@
 //! calibrated anchor at its position (within [`POSITION_TOLERANCE_M`]), so a log that numbers the same
 //! anchors differently is still corrected right, and a layout it was not fitted for is refused.
 
+use crate::gap_bias::GapBias;
 use crate::level_bias::RangeBiasTable;
 use crate::math::{Point3, Real, median};
 use crate::{AnchorLayout, LocalizeError, RangeFrame, SignalLevels};
@@ -66,9 +67,9 @@ pub struct RangeSample {
     pub tag: Point3,
     /// Measured range, m.
     pub range: Real,
-    /// The range's first-path level FP_POWER, dBm, where the source reports it: with
-    /// [`FitOptions::level_bias`] the level's bias is removed before the fit.
-    pub fp_level_dbm: Option<Real>,
+    /// The levels the chip reported with the range (RX and first-path), where the source has them:
+    /// with [`FitOptions::level_bias`] the first-path level's bias is removed before the fit.
+    pub levels: Option<SignalLevels>,
 }
 
 /// How a calibration is fitted; the defaults are documented per field.
@@ -88,6 +89,10 @@ pub struct FitOptions {
     /// come uncorrected: removed from every sample that has a level before the fit, kept in the
     /// calibration and removed from every later range by its own level. Default none.
     pub level_bias: Option<RangeBiasTable>,
+    /// Fit, with the tables, the excess of a range against its RX − FP level gap
+    /// ([`crate::gap_bias`]) from the samples that have levels, and remove it from every later range
+    /// by its own gap. Default false.
+    pub gap_bias: bool,
 }
 
 impl Default for FitOptions {
@@ -97,6 +102,7 @@ impl Default for FitOptions {
             smoothing: 1.0,
             outlier_sigma: 3.0,
             level_bias: None,
+            gap_bias: false,
         }
     }
 }
@@ -263,6 +269,13 @@ pub struct RangeCalibration {
         serde(default, skip_serializing_if = "Option::is_none")
     )]
     pub level_bias: Option<RangeBiasTable>,
+    /// The excess against the RX − FP gap that was fitted with the tables and is removed from every
+    /// corrected range by its own gap (none: the tables hold all of it).
+    #[cfg_attr(
+        feature = "serde",
+        serde(default, skip_serializing_if = "Option::is_none")
+    )]
+    pub gap_bias: Option<GapBias>,
 }
 
 /// The anchors' biases with the person turned by `relative_heading_deg` from facing away.
@@ -289,6 +302,8 @@ struct RangeCalibrationFile {
     tag_offset_m: [Real; 2],
     #[serde(default)]
     level_bias: Option<RangeBiasTable>,
+    #[serde(default)]
+    gap_bias: Option<GapBias>,
 }
 
 #[cfg(feature = "serde")]
@@ -301,6 +316,7 @@ impl TryFrom<RangeCalibrationFile> for RangeCalibration {
             turned: file.turned,
             tag_offset_m: file.tag_offset_m,
             level_bias: file.level_bias,
+            gap_bias: file.gap_bias,
         };
         c.validate()?;
         Ok(c)
@@ -330,13 +346,13 @@ impl RangeCalibration {
         options: &FitOptions,
         source: impl Into<String>,
     ) -> Result<Self, LocalizeError> {
-        let anchors = Self::fit_anchors(layout, samples, options)?;
+        let (anchors, gap_bias) = Self::fit_anchors(layout, samples, options, None)?;
         let turned = turned
             .iter()
             .map(|(heading, samples)| {
                 Ok(TurnedTable {
                     relative_heading_deg: *heading,
-                    anchors: Self::fit_anchors(layout, samples, options)?,
+                    anchors: Self::fit_anchors(layout, samples, options, gap_bias.as_ref())?.0,
                 })
             })
             .collect::<Result<Vec<_>, LocalizeError>>()?;
@@ -346,16 +362,21 @@ impl RangeCalibration {
             turned,
             tag_offset_m,
             level_bias: options.level_bias.clone(),
+            gap_bias,
         };
         c.validate()?;
         Ok(c)
     }
 
+    /// The tables of `layout`'s anchors from `samples`, less the part `gap` gives each; without
+    /// `gap` and with [`FitOptions::gap_bias`], fitted jointly with a gap curve (returned, where the
+    /// samples have enough gaps above the mark for one).
     fn fit_anchors(
         layout: &AnchorLayout,
         samples: &[RangeSample],
         options: &FitOptions,
-    ) -> Result<Vec<AnchorBias>, LocalizeError> {
+        gap: Option<&GapBias>,
+    ) -> Result<(Vec<AnchorBias>, Option<GapBias>), LocalizeError> {
         let usable = (4..=360).contains(&options.nodes)
             && options.smoothing > 0.0
             && options.smoothing.is_finite()
@@ -379,7 +400,8 @@ impl RangeCalibration {
             }
             if !(s.range.is_finite()
                 && s.tag.coords.iter().all(|v| v.is_finite())
-                && s.fp_level_dbm.is_none_or(Real::is_finite))
+                && s.levels
+                    .is_none_or(|l| l.fp_dbm.is_finite() && l.rx_dbm.is_finite()))
             {
                 return Err(LocalizeError::invalid(
                     "range samples",
@@ -387,29 +409,43 @@ impl RangeCalibration {
                 ));
             }
         }
-        layout
-            .anchors()
-            .iter()
-            .enumerate()
-            .map(|(i, a)| {
-                let own: Vec<(Point3, Real)> = samples
+        let nodes = match gap {
+            None if options.gap_bias => GapBias::nodes_for(
+                &samples
+                    .iter()
+                    .filter_map(|s| s.levels.map(|l| l.gap_db()))
+                    .collect::<Vec<_>>(),
+            ),
+            _ => None,
+        };
+        let own: Vec<Vec<(Point3, Real, Option<Real>)>> = (0..layout.len())
+            .map(|i| {
+                samples
                     .iter()
                     .filter(|s| s.anchor == i)
                     .map(|s| {
-                        (
-                            s.tag,
-                            s.range - level_bias_m(options.level_bias.as_ref(), s.fp_level_dbm),
-                        )
+                        let range = s.range
+                            - level_bias_m(options.level_bias.as_ref(), s.levels.map(|l| l.fp_dbm))
+                            - gap_bias_m(gap, s.levels.as_ref());
+                        (s.tag, range, s.levels.map(|l| l.gap_db()))
                     })
-                    .collect();
-                fit_anchor(i, a, &own, options)
+                    .collect()
             })
-            .collect::<Result<Vec<_>, _>>()
+            .collect();
+        let (anchors, values) = fit_tables(layout.anchors(), &own, options, nodes.as_deref())?;
+        let curve = nodes.zip(values).map(|(nodes_db, v)| GapBias {
+            nodes_db,
+            bias_m: std::iter::once(0.0).chain(v).collect(),
+        });
+        Ok((anchors, curve))
     }
 
     fn validate(&self) -> Result<(), LocalizeError> {
         if self.anchors.is_empty() {
             return Err(LocalizeError::invalid("range calibration", "no anchors"));
+        }
+        if let Some(g) = &self.gap_bias {
+            g.validate()?;
         }
         for (i, a) in self.anchors.iter().enumerate() {
             a.validate(i)?;
@@ -500,6 +536,7 @@ impl RangeCalibration {
             facing_away,
             tag_offset: self.tag_offset_m,
             level_bias: self.level_bias.clone(),
+            gap_bias: self.gap_bias.clone(),
         })
     }
 }
@@ -524,64 +561,67 @@ fn distance_nodes(distances: &[Real]) -> Vec<Real> {
     nodes
 }
 
-/// Solves the penalised fit of one anchor over `samples` (true tag position, range).
-fn fit_anchor(
+/// A sample of a fit: its table cell, its range less the distance, and its weights on the gap curve's
+/// nodes.
+type Row = (Cell, Real, [(usize, Real); 2]);
+
+/// One anchor's share of a fit: its distance nodes, its samples, and which are in use.
+struct AnchorRows {
     index: usize,
-    anchor: &Point3,
-    samples: &[(Point3, Real)],
-    options: &FitOptions,
-) -> Result<AnchorBias, LocalizeError> {
-    let too_few = |n: usize| {
-        LocalizeError::invalid(
-            "range samples",
-            format!("anchor {index} has {n} usable samples, at least {MIN_SAMPLES} are needed"),
-        )
-    };
-    if samples.len() < MIN_SAMPLES {
-        return Err(too_few(samples.len()));
+    anchor: Point3,
+    distances: Vec<Real>,
+    rows: Vec<Row>,
+    used: Vec<bool>,
+}
+
+impl AnchorRows {
+    fn unknowns(&self, k: usize) -> usize {
+        k * self.distances.len()
     }
-    let k = options.nodes;
-    let mut sorted: Vec<Real> = samples.iter().map(|(t, _)| (t - anchor).norm()).collect();
-    sorted.sort_by(Real::total_cmp);
-    let distances = distance_nodes(&sorted);
-    let rows_d = distances.len();
-    let unknowns = k * rows_d;
-    let index_of = |(j, b): (usize, usize)| j * k + b;
-    let rows: Vec<(Cell, Real)> = samples
-        .iter()
-        .map(|(tag, range)| {
-            let (dx, dy) = (tag.x - anchor.x, tag.y - anchor.y);
-            let d = (tag - anchor).norm();
-            (Cell::at(dy.atan2(dx), d, k, &distances), range - d)
-        })
-        .collect();
-    let predict = |c: &nalgebra::DVector<Real>, cell: &Cell| -> Real {
+
+    fn table_bias(&self, c: &nalgebra::DVector<Real>, cell: &Cell, k: usize) -> Real {
         cell.weights()
             .iter()
-            .map(|&(n, w)| w * c[index_of(n)])
+            .map(|&((j, b), w)| w * c[j * k + b])
             .sum()
-    };
-    let mut used = vec![true; rows.len()];
-    let mut coefficients = nalgebra::DVector::<Real>::zeros(unknowns);
-    for pass in 0..ROBUST_PASSES {
-        let n_used = used.iter().filter(|u| **u).count();
-        if n_used < MIN_SAMPLES {
-            return Err(too_few(n_used));
-        }
+    }
+
+    /// The penalised table's normal equations over the samples in use, their coupling to the curve's
+    /// unknowns (`curve` of them), and the right-hand side.
+    fn system(
+        &self,
+        k: usize,
+        curve: usize,
+        smoothing: Real,
+    ) -> (
+        nalgebra::DMatrix<Real>,
+        nalgebra::DMatrix<Real>,
+        nalgebra::DVector<Real>,
+    ) {
+        let unknowns = self.unknowns(k);
+        let rows_d = self.distances.len();
+        let index_of = |(j, b): (usize, usize)| j * k + b;
+        let n_used = self.used.iter().filter(|u| **u).count();
         let mut normal = nalgebra::DMatrix::<Real>::zeros(unknowns, unknowns);
+        let mut coupling = nalgebra::DMatrix::<Real>::zeros(unknowns, curve);
         let mut rhs = nalgebra::DVector::<Real>::zeros(unknowns);
-        for ((cell, y), _) in rows.iter().zip(&used).filter(|(_, u)| **u) {
+        for ((cell, y, g), _) in self.rows.iter().zip(&self.used).filter(|(_, u)| **u) {
             let w = cell.weights();
             for &(a, wa) in &w {
                 rhs[index_of(a)] += wa * y;
                 for &(b, wb) in &w {
                     normal[(index_of(a), index_of(b))] += wa * wb;
                 }
+                for &(c, wc) in g {
+                    if c > 0 && wc != 0.0 {
+                        coupling[(index_of(a), c - 1)] += wa * wc;
+                    }
+                }
             }
         }
         // Roughness: λ Σ (second differences)², around each ring and along each distance column, λ
         // scaled to a node's share of the data.
-        let lambda = options.smoothing * n_used as Real / unknowns as Real;
+        let lambda = smoothing * n_used as Real / unknowns as Real;
         let mut penalise = |idx: [usize; 3], coef: [Real; 3]| {
             for a in 0..3 {
                 for b in 0..3 {
@@ -603,6 +643,7 @@ fn fit_anchor(
         }
         // Along distance the nodes are unevenly spaced: the divided second difference, scaled to
         // (1, −2, 1) for even spacing, so a bias linear in distance costs nothing.
+        let distances = &self.distances;
         for j in 1..rows_d.saturating_sub(1) {
             let (h1, h2) = (
                 distances[j] - distances[j - 1],
@@ -620,54 +661,193 @@ fn fit_anchor(
         for i in 0..unknowns {
             normal[(i, i)] += 1e-9 * lambda.max(1.0);
         }
-        coefficients = normal.cholesky().map(|c| c.solve(&rhs)).ok_or_else(|| {
-            LocalizeError::invalid(
-                "range samples",
-                format!("anchor {index}: the fit is singular"),
-            )
-        })?;
+        (normal, coupling, rhs)
+    }
+}
+
+/// The curve's value at a sample of weights `g` (node 0 held at 0).
+fn curve_at(v: &[Real], g: &[(usize, Real); 2]) -> Real {
+    g.iter()
+        .filter(|(c, _)| *c > 0)
+        .map(|&(c, w)| w * v[c - 1])
+        .sum()
+}
+
+/// Solves the penalised fit of every anchor's table over its samples (true tag position, range less
+/// the level's bias, RX − FP gap where known), robustly; with `gap_nodes`, jointly with the curve of
+/// the excess against the gap on those nodes, shared by the anchors (its values returned, 0 at the
+/// first node). The joint system couples the tables only through the curve, so it is solved by the
+/// curve's Schur complement: each table's own factorisation, then the few curve unknowns.
+fn fit_tables(
+    anchors: &[Point3],
+    samples: &[Vec<(Point3, Real, Option<Real>)>],
+    options: &FitOptions,
+    gap_nodes: Option<&[Real]>,
+) -> Result<(Vec<AnchorBias>, Option<Vec<Real>>), LocalizeError> {
+    let k = options.nodes;
+    let curve = gap_nodes.map_or(0, |n| n.len() - 1);
+    let mut fits = Vec::with_capacity(anchors.len());
+    for (index, (anchor, own)) in anchors.iter().zip(samples).enumerate() {
+        if own.len() < MIN_SAMPLES {
+            return Err(too_few(index, own.len()));
+        }
+        let mut sorted: Vec<Real> = own.iter().map(|(t, _, _)| (t - anchor).norm()).collect();
+        sorted.sort_by(Real::total_cmp);
+        let distances = distance_nodes(&sorted);
+        let rows = own
+            .iter()
+            .map(|(tag, range, gap)| {
+                let (dx, dy) = (tag.x - anchor.x, tag.y - anchor.y);
+                let d = (tag - anchor).norm();
+                let g = match (gap_nodes, gap) {
+                    (Some(nodes), Some(gap)) => GapBias::weights(nodes, *gap),
+                    _ => [(0, 0.0), (0, 0.0)],
+                };
+                (Cell::at(dy.atan2(dx), d, k, &distances), range - d, g)
+            })
+            .collect::<Vec<_>>();
+        fits.push(AnchorRows {
+            index,
+            anchor: *anchor,
+            distances,
+            used: vec![true; rows.len()],
+            rows,
+        });
+    }
+    let mut tables: Vec<nalgebra::DVector<Real>> = Vec::new();
+    let mut values = vec![0.0; curve];
+    for pass in 0..ROBUST_PASSES {
+        tables.clear();
+        let mut schur = nalgebra::DMatrix::<Real>::zeros(curve, curve);
+        let mut reduced = nalgebra::DVector::<Real>::zeros(curve);
+        let mut solved = Vec::with_capacity(fits.len());
+        let mut curve_used = 0usize;
+        for f in &fits {
+            let n_used = f.used.iter().filter(|u| **u).count();
+            if n_used < MIN_SAMPLES {
+                return Err(too_few(f.index, n_used));
+            }
+            let (normal, coupling, rhs) = f.system(k, curve, options.smoothing);
+            let chol = normal.cholesky().ok_or_else(|| {
+                LocalizeError::invalid(
+                    "range samples",
+                    format!("anchor {}: the fit is singular", f.index),
+                )
+            })?;
+            let table_rhs = chol.solve(&rhs);
+            if curve > 0 {
+                let table_coupling = chol.solve(&coupling);
+                schur -= coupling.transpose() * &table_coupling;
+                reduced -= coupling.transpose() * &table_rhs;
+                for ((_, y, g), _) in f.rows.iter().zip(&f.used).filter(|(_, u)| **u) {
+                    for &(a, wa) in g {
+                        if a == 0 || wa == 0.0 {
+                            continue;
+                        }
+                        reduced[a - 1] += wa * y;
+                        for &(b, wb) in g {
+                            if b > 0 {
+                                schur[(a - 1, b - 1)] += wa * wb;
+                            }
+                        }
+                    }
+                    curve_used += usize::from(g.iter().any(|(c, w)| *c > 0 && *w != 0.0));
+                }
+                solved.push((table_rhs, Some(table_coupling)));
+            } else {
+                solved.push((table_rhs, None));
+            }
+        }
+        if curve > 0 {
+            // The curve's roughness, as the tables': second differences over its nodes, the first
+            // held at 0.
+            let lambda = options.smoothing * curve_used.max(1) as Real / (curve + 1) as Real;
+            for j in 1..curve {
+                let idx = [j - 1, j, j + 1];
+                let coef = [1.0, -2.0, 1.0];
+                for a in 0..3 {
+                    for b in 0..3 {
+                        if idx[a] > 0 && idx[b] > 0 {
+                            schur[(idx[a] - 1, idx[b] - 1)] += lambda * coef[a] * coef[b];
+                        }
+                    }
+                }
+            }
+            for i in 0..curve {
+                schur[(i, i)] += 1e-9 * lambda.max(1.0);
+            }
+            let v = schur.cholesky().map(|c| c.solve(&reduced)).ok_or_else(|| {
+                LocalizeError::invalid("range samples", "the gap curve's fit is singular")
+            })?;
+            values = v.iter().copied().collect();
+        }
+        let v = nalgebra::DVector::from_column_slice(&values);
+        for (table_rhs, table_coupling) in solved {
+            tables.push(match table_coupling {
+                Some(c) => table_rhs - c * &v,
+                None => table_rhs,
+            });
+        }
         if pass + 1 == ROBUST_PASSES {
             break;
         }
-        // Outliers against the current fit, from the samples used so far.
-        let residuals: Vec<Real> = rows
-            .iter()
-            .map(|(cell, y)| y - predict(&coefficients, cell))
-            .collect();
-        let mut inliers: Vec<Real> = residuals
-            .iter()
-            .zip(&used)
-            .filter(|(_, u)| **u)
-            .map(|(r, _)| *r)
-            .collect();
-        let centre = median(&mut inliers).unwrap_or(0.0);
-        let mut deviations: Vec<Real> = inliers.iter().map(|r| (r - centre).abs()).collect();
-        let sd = 1.4826 * median(&mut deviations).unwrap_or(0.0);
-        let threshold = (options.outlier_sigma * sd).max(MIN_OUTLIER_THRESHOLD_M);
-        for (u, r) in used.iter_mut().zip(&residuals) {
-            *u = (r - centre).abs() <= threshold;
+        // Outliers against the current fit, per anchor, from the samples used so far.
+        for (f, t) in fits.iter_mut().zip(&tables) {
+            let residuals: Vec<Real> = f
+                .rows
+                .iter()
+                .map(|(cell, y, g)| y - f.table_bias(t, cell, k) - curve_at(&values, g))
+                .collect();
+            let mut inliers: Vec<Real> = residuals
+                .iter()
+                .zip(&f.used)
+                .filter(|(_, u)| **u)
+                .map(|(r, _)| *r)
+                .collect();
+            let centre = median(&mut inliers).unwrap_or(0.0);
+            let mut deviations: Vec<Real> = inliers.iter().map(|r| (r - centre).abs()).collect();
+            let sd = 1.4826 * median(&mut deviations).unwrap_or(0.0);
+            let threshold = (options.outlier_sigma * sd).max(MIN_OUTLIER_THRESHOLD_M);
+            for (u, r) in f.used.iter_mut().zip(&residuals) {
+                *u = (r - centre).abs() <= threshold;
+            }
         }
     }
-    let (mut raw, mut residual, mut n) = (0.0, 0.0, 0usize);
-    for ((cell, y), u) in rows.iter().zip(&used) {
-        if *u {
-            let left = y - predict(&coefficients, cell);
-            raw += y * y;
-            residual += left * left;
-            n += 1;
-        }
-    }
-    Ok(AnchorBias {
-        position: [anchor.x, anchor.y, anchor.z],
-        distances_m: distances,
-        nodes_m: (0..rows_d)
-            .map(|j| (0..k).map(|b| coefficients[index_of((j, b))]).collect())
-            .collect(),
-        samples: n,
-        rejected: samples.len() - n,
-        raw_rms_m: (raw / n as Real).sqrt(),
-        residual_rms_m: (residual / n as Real).sqrt(),
-    })
+    let biases = fits
+        .iter()
+        .zip(&tables)
+        .map(|(f, t)| {
+            let (mut raw, mut residual, mut n) = (0.0, 0.0, 0usize);
+            for ((cell, y, g), u) in f.rows.iter().zip(&f.used) {
+                if *u {
+                    let left = y - f.table_bias(t, cell, k) - curve_at(&values, g);
+                    raw += y * y;
+                    residual += left * left;
+                    n += 1;
+                }
+            }
+            let rows_d = f.distances.len();
+            AnchorBias {
+                position: [f.anchor.x, f.anchor.y, f.anchor.z],
+                distances_m: f.distances.clone(),
+                nodes_m: (0..rows_d)
+                    .map(|j| (0..k).map(|b| t[j * k + b]).collect())
+                    .collect(),
+                samples: n,
+                rejected: f.rows.len() - n,
+                raw_rms_m: (raw / n as Real).sqrt(),
+                residual_rms_m: (residual / n as Real).sqrt(),
+            }
+        })
+        .collect();
+    Ok((biases, gap_nodes.map(|_| values)))
+}
+
+fn too_few(index: usize, n: usize) -> LocalizeError {
+    LocalizeError::invalid(
+        "range samples",
+        format!("anchor {index} has {n} usable samples, at least {MIN_SAMPLES} are needed"),
+    )
 }
 
 /// A [`RangeCalibration`] bound to a layout: one bias model per anchor, in the layout's order, per
@@ -682,6 +862,16 @@ pub struct RangeCorrection {
     tag_offset: [Real; 2],
     /// The chip's bias against the first-path level, removed by each range's own level.
     level_bias: Option<RangeBiasTable>,
+    /// The excess against the RX − FP gap, removed by each range's own gap.
+    gap_bias: Option<GapBias>,
+}
+
+/// The excess `curve` gives a range of levels `levels` (0 without either).
+fn gap_bias_m(curve: Option<&GapBias>, levels: Option<&SignalLevels>) -> Real {
+    match (curve, levels) {
+        (Some(c), Some(l)) => c.bias_m(l.gap_db()),
+        _ => 0.0,
+    }
 }
 
 /// The bias `table` gives a range of first-path level `fp_dbm` (0 without either).
@@ -694,10 +884,17 @@ fn level_bias_m(table: Option<&RangeBiasTable>, fp_dbm: Option<Real>) -> Real {
 
 impl RangeCorrection {
     /// The part of a range's bias its levels tell, m: the chip's bias at its first-path level when
-    /// the calibration removes it (0 otherwise, or without levels). Add it to [`Self::bias`] or
+    /// the calibration removes it, and the excess its RX − FP gap tells when the calibration holds
+    /// that curve (0 otherwise, or without levels). Add it to [`Self::bias`] or
     /// [`Self::bias_facing`], which depend on where the tag is.
     pub fn level_bias(&self, levels: Option<&SignalLevels>) -> Real {
         level_bias_m(self.level_bias.as_ref(), levels.map(|l| l.fp_dbm))
+            + gap_bias_m(self.gap_bias.as_ref(), levels)
+    }
+
+    /// True when the correction removes each range's excess against its RX − FP gap.
+    pub fn corrects_gap(&self) -> bool {
+        self.gap_bias.is_some()
     }
 
     /// The bias of anchor `i`'s range to a tag at `tag` (robot frame), m, the person facing away.

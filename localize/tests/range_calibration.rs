@@ -16,7 +16,7 @@ use uwb_localize::range_calibration::FitOptions;
 use uwb_localize::registry::{self, EstimatorSpec, Setup};
 use uwb_localize::{
     AnchorLayout, Calibration, Estimator, NllsParams, NonlinearLs, RangeCalibration, RangeFrame,
-    RangeSample,
+    RangeSample, SignalLevels,
 };
 
 /// The bias of anchor `i` at bearing θ (from the anchor) and distance d: a cardioid-like pattern of
@@ -48,7 +48,7 @@ fn walk(layout: &AnchorLayout, cycles: usize, sd: f64, rng: &mut ChaCha8Rng) -> 
                         anchor: i,
                         tag,
                         range,
-                        fp_level_dbm: None,
+                        levels: None,
                     });
                 }
             }
@@ -273,7 +273,10 @@ fn files_round_trip_and_bad_ones_are_refused() {
     let unordered = bad(&|v| v["level_bias"] = serde_json::json!([[-80.0, 0.1], [-90.0, 0.0]]));
     assert!(unordered.contains("range bias table"), "{unordered}");
     let mut nan_level = walk(&layout, 3, 0.02, &mut rng);
-    nan_level[5].fp_level_dbm = Some(f64::NAN);
+    nan_level[5].levels = Some(SignalLevels {
+        rx_dbm: -80.0,
+        fp_dbm: f64::NAN,
+    });
     let err = RangeCalibration::fit(&layout, &nan_level, &FitOptions::default(), "x").unwrap_err();
     assert!(err.to_string().contains("sample 5"), "{err}");
     // Too few samples for an anchor, and samples of an anchor the layout lacks.
@@ -400,7 +403,10 @@ fn the_level_correction_removes_the_chips_bias_by_each_ranges_own_level() {
             let fp: f64 = rng.random_range(-96.0..-58.0);
             RangeSample {
                 range: s.range + aps011_500_16_m(fp),
-                fp_level_dbm: Some(fp),
+                levels: Some(SignalLevels {
+                    rx_dbm: fp,
+                    fp_dbm: fp,
+                }),
                 ..s
             }
         })
@@ -448,4 +454,99 @@ fn the_level_correction_removes_the_chips_bias_by_each_ranges_own_level() {
     assert!(rms < 0.01, "bias error RMS {rms} m");
     // A range without levels gets the place's bias only.
     assert_eq!(correction.level_bias(None), 0.0);
+}
+
+/// The excess a weakened first path adds, against the RX − FP gap: none up to APS006's 6 dB mark,
+/// then 5 cm per dB (a body or a wall), as a test pattern.
+fn gap_excess(gap_db: f64) -> f64 {
+    0.05 * (gap_db - 6.0).max(0.0)
+}
+
+/// Ranges whose excess follows the gap, the gap drawn independently of where the tag is: fitted with
+/// the gap curve, the calibration recovers both the place's bias and the curve (corrected ranges
+/// within 1 cm RMS of the truth at any place and gap) and its residual is the noise; without it the
+/// excess stays in the residual. A walk whose gaps never pass the mark gets no curve.
+#[test]
+fn the_gap_curve_removes_the_excess_a_weakened_first_path_adds() {
+    let layout = paper_layout();
+    let mut rng = ChaCha8Rng::seed_from_u64(29);
+    let samples: Vec<RangeSample> = walk(&layout, 10, 0.03, &mut rng)
+        .into_iter()
+        .map(|s| {
+            let gap: f64 = rng.random_range(0.0..16.0);
+            RangeSample {
+                range: s.range + gap_excess(gap),
+                levels: Some(SignalLevels {
+                    rx_dbm: -80.0,
+                    fp_dbm: -80.0 - gap,
+                }),
+                ..s
+            }
+        })
+        .collect();
+    let options = FitOptions {
+        gap_bias: true,
+        ..FitOptions::default()
+    };
+    let with = RangeCalibration::fit(&layout, &samples, &options, "walk").unwrap();
+    let plain = fit(&layout, &samples);
+    let curve = with.gap_bias.as_ref().expect("a curve");
+    assert_eq!(curve.nodes_db.first(), Some(&6.0));
+    for a in &with.anchors {
+        assert!(
+            (a.residual_rms_m - 0.03).abs() < 0.005,
+            "{}",
+            a.residual_rms_m
+        );
+    }
+    // The excess, about 16 cm RMS over these gaps, less what the tables can take of its mean.
+    for a in &plain.anchors {
+        assert!(a.residual_rms_m > 0.09, "{}", a.residual_rms_m);
+    }
+    let text = serde_json::to_string(&with).unwrap();
+    let loaded: RangeCalibration = serde_json::from_str(&text).unwrap();
+    assert_eq!(loaded, with);
+    let correction = loaded.for_layout(&layout).unwrap();
+    let (mut sum_sq, mut n) = (0.0, 0.0);
+    for _ in 0..2000 {
+        let a: f64 = rng.random_range(0.0..std::f64::consts::TAU);
+        let d: f64 = rng.random_range(1.2..4.8);
+        let gap: f64 = rng.random_range(0.0..15.5);
+        let tag = Point3::new(d * a.cos(), d * a.sin(), PAPER_HEIGHT);
+        let levels = SignalLevels {
+            rx_dbm: -75.0,
+            fp_dbm: -75.0 - gap,
+        };
+        for i in 0..4 {
+            let got = correction.bias(i, &tag) + correction.level_bias(Some(&levels));
+            let e = got - bias_at(&layout, i, &tag) - gap_excess(gap);
+            sum_sq += e * e;
+            n += 1.0;
+        }
+    }
+    let rms = (sum_sq / n).sqrt();
+    assert!(rms < 0.01, "bias error RMS {rms} m");
+    assert!(correction.corrects_gap());
+
+    // Gaps under the mark only: nothing to fit, no curve.
+    let los: Vec<RangeSample> = samples
+        .iter()
+        .map(|s| RangeSample {
+            levels: Some(SignalLevels {
+                rx_dbm: -80.0,
+                fp_dbm: -83.0,
+            }),
+            ..*s
+        })
+        .collect();
+    let none = RangeCalibration::fit(&layout, &los, &options, "walk").unwrap();
+    assert!(none.gap_bias.is_none());
+
+    // A file whose curve is not increasing in gap is refused with the field named.
+    let bad = text.replace("\"nodes_db\":[6.0,8.0", "\"nodes_db\":[8.0,6.0");
+    assert_ne!(bad, text);
+    let err = serde_json::from_str::<RangeCalibration>(&bad)
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("gap_bias"), "{err}");
 }

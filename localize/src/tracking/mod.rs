@@ -440,7 +440,13 @@ impl RangeEkf {
         let nlos_weight = gap_db.map_or(0.0, |g| {
             ((g - params.nlos_gap_db) / params.nlos_scale_db).clamp(0.0, 1.0)
         });
-        let long_sd = nlos_weight * params.nlos_excess_m;
+        // A correction that removes the excess by the gap leaves none for the long side to carry.
+        let excess_m = if self.correction.as_ref().is_some_and(|c| c.corrects_gap()) {
+            0.0
+        } else {
+            params.nlos_excess_m
+        };
+        let long_sd = nlos_weight * excess_m;
         let level_bias = self
             .correction
             .as_ref()

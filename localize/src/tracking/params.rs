@@ -57,7 +57,8 @@ pub struct EkfParams {
     /// from 0 at `nlos_gap_db` to 1 one `nlos_scale_db` above) that reads longer than predicted has
     /// this much more SD, one that reads shorter does not: a first path that goes round a body or
     /// off a wall arrives late, never early (tens of cm round a body, metres off a wall). 0 turns
-    /// it off. Default 0.5 m.
+    /// it off. Default 0.5 m. Not used with a range calibration that removes the excess by the gap
+    /// ([`crate::gap_bias`]): the calibrated curve then stands for it.
     pub nlos_excess_m: Real,
     /// The filter starts again from the current frame's fix when at least half of the last
     /// `reset_after` ranges were rejected (1 to 64). Default 16: four cycles of a four-anchor robot,

@@ -57,6 +57,11 @@ pub struct ReplayArgs {
     /// them), before the fit and from every range it corrects later.
     #[arg(long, value_name = "CHANNEL/PRF", value_parser = parse_level_correction)]
     pub level_correction: Option<RangeBiasTable>,
+    /// With `--fit-range-calibration`: fit, with the tables, the ranges' excess against their RX − FP
+    /// level gap above 6 dB (the log must carry both levels), and remove it from every range the
+    /// calibration corrects later by its own gap.
+    #[arg(long)]
+    pub gap_correction: bool,
     /// `--live` and `--speed`: the replay paced by the log's own times.
     #[cfg(feature = "live")]
     #[command(flatten)]
@@ -172,21 +177,27 @@ fn parse_level_correction(text: &str) -> Result<RangeBiasTable, String> {
 fn fit_and_save(
     log: &RangeLog,
     level_bias: Option<RangeBiasTable>,
+    gap_bias: bool,
     path: &Path,
     out: &mut dyn Write,
 ) -> anyhow::Result<()> {
-    if level_bias.is_some()
-        && !log
-            .frames
-            .iter()
-            .any(|f| f.levels.iter().any(Option::is_some))
-    {
+    let has_levels = log
+        .frames
+        .iter()
+        .any(|f| f.levels.iter().any(Option::is_some));
+    if level_bias.is_some() && !has_levels {
         anyhow::bail!(
             "--level-correction: {} has no first-path levels to correct by",
             log.source
         );
     }
-    let calibration = fit_range_calibration(log, level_bias)?;
+    if gap_bias && !has_levels {
+        anyhow::bail!(
+            "--gap-correction: {} has no RX and first-path levels to fit the gap's excess from",
+            log.source
+        );
+    }
+    let calibration = fit_range_calibration(log, level_bias, gap_bias)?;
     crate::output::write_json_atomically(path, &calibration)
         .with_context(|| format!("{}: cannot write", path.display()))?;
     writeln!(
@@ -215,6 +226,24 @@ fn fit_and_save(
                 .collect::<Vec<_>>()
                 .join(" ")
         )?;
+    }
+    match &calibration.gap_bias {
+        Some(g) => writeln!(
+            out,
+            "excess against the RX − FP gap, m: {}",
+            g.nodes_db
+                .iter()
+                .zip(&g.bias_m)
+                .map(|(n, b)| format!("{n:.0} dB {b:+.3}"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        )?,
+        None if gap_bias => writeln!(
+            out,
+            "excess against the RX − FP gap: none fitted (fewer than {} ranges above the 6 dB mark)",
+            uwb_localize::gap_bias::MIN_SAMPLES
+        )?,
+        None => {}
     }
     writeln!(out)?;
     Ok(())
@@ -331,10 +360,16 @@ pub(super) fn run(args: &ReplayArgs, out: &mut dyn Write) -> anyhow::Result<()> 
                         "--fit-range-calibration with --range-calibration: fit on one log, apply it to another (a calibration judged on its own log says nothing)"
                     );
                 }
-                fit_and_save(&log, args.level_correction.clone(), path, out)?;
-            } else if args.level_correction.is_some() {
+                fit_and_save(
+                    &log,
+                    args.level_correction.clone(),
+                    args.gap_correction,
+                    path,
+                    out,
+                )?;
+            } else if args.level_correction.is_some() || args.gap_correction {
                 anyhow::bail!(
-                    "--level-correction goes with --fit-range-calibration: a saved calibration carries its own"
+                    "--level-correction and --gap-correction go with --fit-range-calibration: a saved calibration carries its own"
                 );
             }
             let range_calibration: Option<RangeCalibration> =

@@ -121,7 +121,7 @@ impl PaperSetup {
                             anchor,
                             tag,
                             range,
-                            fp_level_dbm: None,
+                            levels: None,
                         });
                     }
                 }

@@ -72,7 +72,7 @@ pub fn ranges_against_truth(log: &RangeLog) -> Vec<RangeSample> {
                     anchor,
                     tag: p + v * (t - f.t_s),
                     range,
-                    fp_level_dbm: f.levels.get(anchor).copied().flatten().map(|l| l.fp_dbm),
+                    levels: f.levels.get(anchor).copied().flatten(),
                 });
             }
         }
@@ -87,6 +87,7 @@ pub fn ranges_against_truth(log: &RangeLog) -> Vec<RangeSample> {
 pub fn fit_range_calibration(
     log: &RangeLog,
     level_bias: Option<RangeBiasTable>,
+    gap_bias: bool,
 ) -> Result<RangeCalibration, ReplayError> {
     let fail = |e: LocalizeError| ReplayError::Localize(e, log.source.clone());
     let layout = AnchorLayout::new(log.anchors.clone()).map_err(fail)?;
@@ -102,6 +103,7 @@ pub fn fit_range_calibration(
         &samples,
         &FitOptions {
             level_bias,
+            gap_bias,
             ..FitOptions::default()
         },
         log.source.clone(),

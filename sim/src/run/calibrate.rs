@@ -157,7 +157,7 @@ impl Simulation {
                                 anchor,
                                 tag,
                                 range,
-                                fp_level_dbm: frame.levels_of(anchor).map(|l| l.fp_dbm),
+                                levels: frame.levels_of(anchor),
                             });
                         }
                     }
@@ -177,6 +177,7 @@ impl Simulation {
                     .level_correction
                     .then(|| self.channel.params().level_bias.clone())
                     .flatten(),
+                gap_bias: walk.gap_correction,
                 ..FitOptions::default()
             },
             format!(

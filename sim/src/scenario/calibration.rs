@@ -46,6 +46,12 @@ pub struct RangeWalkConfig {
     /// ranges). The tables then hold only what the levels do not tell: the antennas, the body's
     /// detour, the pair offsets.
     pub level_correction: bool,
+    /// Whether the excess of a range against its RX − FP level gap (a body or a wall weakening the
+    /// first path) is fitted with the tables, above APS006's 6 dB mark of likely line of sight, and
+    /// removed from every range the calibrated estimators use by its own gap (default true; see
+    /// `uwb_localize::gap_bias`). The tables then hold what depends on where the tag is, the curve
+    /// what the gap tells beyond it; the EKF then adds no long-side NLOS excess of its own.
+    pub gap_correction: bool,
 }
 
 impl Default for RangeWalkConfig {
@@ -57,6 +63,7 @@ impl Default for RangeWalkConfig {
             samples: 10,
             turned_deg: Vec::new(),
             level_correction: true,
+            gap_correction: true,
         }
     }
 }
