@@ -55,6 +55,9 @@ pub mod scenario;
 pub mod stats;
 pub mod world;
 
+#[cfg(test)]
+mod proptest_config;
+
 // The workbench around it, one feature each (see the crate's Cargo.toml).
 #[cfg(feature = "cli")]
 pub mod cli;

@@ -142,9 +142,11 @@ mod tests {
     }
 
     proptest! {
-        #![proptest_config(ProptestConfig { cases: 2000, ..ProptestConfig::default() })]
+        #![proptest_config(crate::proptest_config::seeded(2000))]
         /// Away from zero the components account for the whole error, whatever the clocks, jitter,
-        /// tick and scheme: nothing is lost or counted twice between the path and the firmware.
+        /// tick and scheme: nothing is lost or counted twice between the path and the firmware. (A
+        /// short SS-TWR range with clocks 40 ppm apart reads up to 1.8 m short and is clamped at
+        /// zero, which `a_range_that_would_be_negative_is_zero` covers.)
         #[test]
         fn the_components_add_up_to_the_error(
             true_range in 0.5f64..80.0,
@@ -180,6 +182,7 @@ mod tests {
             .unwrap();
             let pair = PairError { bias_m: pair.0, noise_m: pair.1 };
             let (range, c) = assemble(true_range, &delays, &out, pair);
+            prop_assume!(range > 0.0);
             prop_assert!((range - true_range - c.total()).abs() < 1e-9,
                 "range {range}, true {true_range}, components {}", c.total());
             // The path's extra length is the reflection's or the diffraction's, never both.

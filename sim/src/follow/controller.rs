@@ -311,7 +311,7 @@ mod tests {
     }
 
     proptest! {
-        #![proptest_config(ProptestConfig { cases: 500, ..ProptestConfig::default() })]
+        #![proptest_config(crate::proptest_config::seeded(500))]
         /// Whatever the targets (jumping about, vanishing, at any range and bearing) and the
         /// measured motion, the commands stay within the speed and yaw-rate limits and change by no
         /// more than the acceleration limits allow over each tick.

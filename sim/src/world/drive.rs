@@ -230,7 +230,7 @@ mod tests {
     }
 
     proptest! {
-        #![proptest_config(ProptestConfig { cases: 24, ..ProptestConfig::default() })]
+        #![proptest_config(crate::proptest_config::seeded(24))]
         /// Driven anywhere at any speed and turn rate, among the office's walls and desks, the robot
         /// never ends a step inside an obstacle; it meets them (contacts) and goes on.
         #[test]

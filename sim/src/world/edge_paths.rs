@@ -336,6 +336,7 @@ mod tests {
     }
 
     proptest! {
+        #![proptest_config(crate::proptest_config::seeded(256))]
         /// Around one to three boxes at random (turned about z, on the floor or floating), between ends
         /// at random heights on either side: every taut string runs from one end to the other and never
         /// passes inside any of the boxes, and its shortened path is no longer than it and no shorter

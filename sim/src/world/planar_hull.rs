@@ -75,6 +75,7 @@ mod tests {
     }
 
     proptest! {
+        #![proptest_config(crate::proptest_config::seeded(256))]
         /// Every point lies inside or on the hull, and the hull turns left at every corner.
         #[test]
         fn the_hull_contains_every_point(raw in prop::collection::vec((-5.0..5.0f64, -5.0..5.0f64), 3..40)) {
