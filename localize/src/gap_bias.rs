@@ -104,6 +104,12 @@ impl GapBias {
         {
             return Err(bad("nodes_db must be finite and increasing".into()));
         }
+        if self.bias_m[0] != 0.0 {
+            return Err(bad(format!(
+                "the first node's bias must be 0 (the curve starts at the line-of-sight mark), not {}",
+                self.bias_m[0]
+            )));
+        }
         if !self
             .bias_m
             .iter()

@@ -549,4 +549,11 @@ fn the_gap_curve_removes_the_excess_a_weakened_first_path_adds() {
         .unwrap_err()
         .to_string();
     assert!(err.contains("gap_bias"), "{err}");
+    // So is one that does not start at 0: it would move every line-of-sight range.
+    let shifted = text.replace("\"bias_m\":[0.0,", "\"bias_m\":[0.1,");
+    assert_ne!(shifted, text);
+    let err = serde_json::from_str::<RangeCalibration>(&shifted)
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("first node"), "{err}");
 }
