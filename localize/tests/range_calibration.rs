@@ -379,6 +379,30 @@ fn turned_tables_interpolate_in_the_relative_heading_of_the_persons_centre() {
 
 /// APS011 Table 2, 500 MHz, 16 MHz PRF, as printed (cm from −93 dBm in 2 dB steps): an independent
 /// copy of what the chip adds, against which the correction is checked.
+/// The RMS error of `correction`'s bias (place and levels) against the truth over 2000 random places
+/// 1.2–4.8 m out, each with levels drawn by `draw`, which also gives the levels' true part of the bias.
+fn correction_error_rms(
+    layout: &AnchorLayout,
+    correction: &uwb_localize::RangeCorrection,
+    rng: &mut ChaCha8Rng,
+    draw: impl Fn(&mut ChaCha8Rng) -> (SignalLevels, f64),
+) -> f64 {
+    let (mut sum_sq, mut n) = (0.0, 0.0);
+    for _ in 0..2000 {
+        let a: f64 = rng.random_range(0.0..std::f64::consts::TAU);
+        let d: f64 = rng.random_range(1.2..4.8);
+        let tag = Point3::new(d * a.cos(), d * a.sin(), PAPER_HEIGHT);
+        let (levels, level_part) = draw(rng);
+        for i in 0..layout.len() {
+            let got = correction.bias(i, &tag) + correction.level_bias(Some(&levels));
+            let e = got - bias_at(layout, i, &tag) - level_part;
+            sum_sq += e * e;
+            n += 1.0;
+        }
+    }
+    (sum_sq / n).sqrt()
+}
+
 fn aps011_500_16_m(fp_dbm: f64) -> f64 {
     const CM: [f64; 17] = [
         11.0, 10.6, 9.7, 8.4, 6.5, 3.6, 0.0, -3.1, -5.9, -8.4, -10.9, -12.7, -14.3, -16.3, -17.9,
@@ -433,24 +457,14 @@ fn the_level_correction_removes_the_chips_bias_by_each_ranges_own_level() {
     let loaded: RangeCalibration = serde_json::from_str(&text).unwrap();
     assert_eq!(loaded, corrected);
     let correction = loaded.for_layout(&layout).unwrap();
-    let (mut sum_sq, mut n) = (0.0, 0.0);
-    for _ in 0..2000 {
-        let a: f64 = rng.random_range(0.0..std::f64::consts::TAU);
-        let d: f64 = rng.random_range(1.2..4.8);
+    let rms = correction_error_rms(&layout, &correction, &mut rng, |rng| {
         let fp: f64 = rng.random_range(-100.0..-55.0);
-        let tag = Point3::new(d * a.cos(), d * a.sin(), PAPER_HEIGHT);
-        let levels = uwb_localize::SignalLevels {
+        let levels = SignalLevels {
             rx_dbm: fp + 3.0,
             fp_dbm: fp,
         };
-        for i in 0..4 {
-            let got = correction.bias(i, &tag) + correction.level_bias(Some(&levels));
-            let e = got - bias_at(&layout, i, &tag) - aps011_500_16_m(fp);
-            sum_sq += e * e;
-            n += 1.0;
-        }
-    }
-    let rms = (sum_sq / n).sqrt();
+        (levels, aps011_500_16_m(fp))
+    });
     assert!(rms < 0.01, "bias error RMS {rms} m");
     // A range without levels gets the place's bias only.
     assert_eq!(correction.level_bias(None), 0.0);
@@ -507,24 +521,14 @@ fn the_gap_curve_removes_the_excess_a_weakened_first_path_adds() {
     let loaded: RangeCalibration = serde_json::from_str(&text).unwrap();
     assert_eq!(loaded, with);
     let correction = loaded.for_layout(&layout).unwrap();
-    let (mut sum_sq, mut n) = (0.0, 0.0);
-    for _ in 0..2000 {
-        let a: f64 = rng.random_range(0.0..std::f64::consts::TAU);
-        let d: f64 = rng.random_range(1.2..4.8);
+    let rms = correction_error_rms(&layout, &correction, &mut rng, |rng| {
         let gap: f64 = rng.random_range(0.0..15.5);
-        let tag = Point3::new(d * a.cos(), d * a.sin(), PAPER_HEIGHT);
         let levels = SignalLevels {
             rx_dbm: -75.0,
             fp_dbm: -75.0 - gap,
         };
-        for i in 0..4 {
-            let got = correction.bias(i, &tag) + correction.level_bias(Some(&levels));
-            let e = got - bias_at(&layout, i, &tag) - gap_excess(gap);
-            sum_sq += e * e;
-            n += 1.0;
-        }
-    }
-    let rms = (sum_sq / n).sqrt();
+        (levels, gap_excess(gap))
+    });
     assert!(rms < 0.01, "bias error RMS {rms} m");
     assert!(correction.corrects_gap());
 

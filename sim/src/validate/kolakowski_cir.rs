@@ -56,25 +56,20 @@ pub fn read_log(file: &Path) -> Result<(Vec<LoggedCir>, usize), DataError> {
     let mut taps: Option<Vec<f64>> = None;
     for (i, line) in text.lines().enumerate() {
         if line.starts_with("RX OK") {
-            let at = line
-                .find("HLP(")
-                .ok_or_else(|| bad(i + 1, "RX OK line without HLP(…)"))?;
-            let rest = &line[at + 4..];
-            let end = rest
-                .find(')')
-                .ok_or_else(|| bad(i + 1, "unclosed HLP(…)"))?;
-            let index = rest[..end]
-                .trim()
+            let field = |key: &str| -> Result<&str, DataError> {
+                let at = line
+                    .find(&format!("{key}("))
+                    .ok_or_else(|| bad(i + 1, &format!("RX OK line without {key}(…)")))?;
+                let rest = &line[at + key.len() + 1..];
+                let end = rest
+                    .find(')')
+                    .ok_or_else(|| bad(i + 1, &format!("unclosed {key}(…)")))?;
+                Ok(rest[..end].trim())
+            };
+            let index = field("HLP")?
                 .parse()
                 .map_err(|_| bad(i + 1, "HLP is not a number"))?;
-            let at = line
-                .find("NTH(")
-                .ok_or_else(|| bad(i + 1, "RX OK line without NTH(…)"))?;
-            let rest = &line[at + 4..];
-            let end = rest
-                .find(')')
-                .ok_or_else(|| bad(i + 1, "unclosed NTH(…)"))?;
-            let threshold = u32::from_str_radix(rest[..end].trim(), 16)
+            let threshold = u32::from_str_radix(field("NTH")?, 16)
                 .map_err(|_| bad(i + 1, "NTH is not a hexadecimal number"))?;
             fp = Some((index, f64::from(threshold)));
         } else if let Some(n) = line.strip_prefix("Accum Len ") {
