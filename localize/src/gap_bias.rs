@@ -15,6 +15,7 @@
 
 use crate::LocalizeError;
 use crate::math::Real;
+use crate::range_calibration::MAX_BIAS_M;
 
 /// Gap up to which a range counts as line of sight and is not corrected, dB (APS006 Part 2).
 pub const LOS_MARK_DB: Real = 6.0;
@@ -24,8 +25,6 @@ pub const NODE_SPACING_DB: Real = 2.0;
 pub const MAX_NODES: usize = 18;
 /// Fewest samples above the mark for a curve: fewer and no curve is fitted.
 pub const MIN_SAMPLES: usize = 20;
-/// Largest bias a curve may hold, m.
-pub const MAX_BIAS_M: Real = 5.0;
 /// The quantile of the samples' gaps the last node covers: a few extreme gaps do not stretch the
 /// curve.
 const LAST_NODE_QUANTILE: Real = 0.98;
