@@ -30,6 +30,27 @@ fn the_truth_driven_robot_follows_within_the_goals() {
     assert!(f.path_length_m > 40.0, "{f:?}");
 }
 
+/// Driven by the EKF on the simulated ranges, follow_hall meets the distance goals on every
+/// seed tried: distance error p95 ≤ 0.30 m, no contacts, never lost. (Its bearing goal of 10° is
+/// not met: the `following_floor` example shows what it would take of the ranges.)
+#[test]
+fn the_ekf_driven_robot_follows_the_hall_within_the_distance_goals() {
+    let s = world("follow_hall", "ekf");
+    for seed in 1..=3 {
+        let mut sim = Simulation::new(&s, seed).unwrap();
+        let mut report = RunReport::for_simulation(&sim);
+        sim.run(s.config.duration_s, &mut report);
+        let (driver, f) = report.following().unwrap();
+        assert_eq!(driver, "ekf");
+        assert!(f.distance_error_p95_m <= 0.30, "seed {seed}: {f:?}");
+        assert_eq!(
+            (f.contacts, f.lost_fraction),
+            (0, 0.0),
+            "seed {seed}: {f:?}"
+        );
+    }
+}
+
 /// The loop is closed: the robot driven by an estimator drives a different path than the one driven
 /// by the truth, and the same world and seed give the same following, figure for figure.
 #[test]

@@ -20,7 +20,9 @@ pub struct FollowConfig {
     /// Bearing set-point of the tag in the robot frame, degrees, + to the left (default 0: ahead).
     #[serde(default)]
     pub bearing_deg: f64,
-    /// Distance gain: commanded speed per metre of distance error, 1/s (default 1.0).
+    /// Distance gain: commanded speed per metre of distance error, 1/s (default 2.0: a distance
+    /// error decays with a 0.5 s time constant, five updates at 10 Hz, about as fast as a walker
+    /// stops or starts; at 1.0 the robot lags each stop and start by twice that).
     #[serde(default = "default_distance_gain")]
     pub distance_gain_per_s: f64,
     /// Bearing gain: commanded yaw rate per radian of bearing error, 1/s (default 2.0).
@@ -36,7 +38,9 @@ pub struct FollowConfig {
     /// speed u is followed u / distance_gain behind the set-point.
     #[serde(default = "yes")]
     pub feedforward: bool,
-    /// Time constant of the target-motion estimate fed forward, s (default 0.5).
+    /// Time constant of the target-motion estimate fed forward, s (default 0.25: two and a half
+    /// updates at 10 Hz, enough to average the differenced estimates' noise, short against the
+    /// second a walker takes to stop, start or turn).
     #[serde(default = "default_feedforward_tau")]
     pub feedforward_time_constant_s: f64,
     /// Fastest forward speed, m/s (default 1.5).
@@ -71,7 +75,7 @@ fn default_distance() -> f64 {
     1.2
 }
 fn default_distance_gain() -> f64 {
-    1.0
+    2.0
 }
 fn default_bearing_gain() -> f64 {
     2.0
@@ -86,7 +90,7 @@ fn yes() -> bool {
     true
 }
 fn default_feedforward_tau() -> f64 {
-    0.5
+    0.25
 }
 fn default_max_speed() -> f64 {
     1.5
