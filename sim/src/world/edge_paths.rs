@@ -12,25 +12,13 @@ use std::borrow::Cow;
 
 use nalgebra::{Point2, Point3};
 
+use super::edge_shortening::{Edge, polyline, shortest};
 use super::outline::Outline;
 use super::planar_hull::{convex_hull, cross};
 use super::{ObjectId, World, isometry};
 
 /// A path under an obstacle must pass at least this far above the floor, m.
 const FLOOR_CLEARANCE_M: f64 = 0.01;
-
-/// Sweeps of the shortening at most. Each moves every bend to its best place between its neighbours,
-/// which converges on the shortest path since the length is convex in the bends' places: fast where
-/// bends are far apart (over a box's top: the remaining distance shrinks ten-fold a sweep), slowly
-/// where they crowd on edges a few centimetres apart (a rack's frame), but there the length hardly
-/// changes as they slide together, so stopping early costs micrometres of length.
-const MAX_SWEEPS: usize = 16;
-
-/// The shortening stops once no bend moves farther than this in a sweep, m.
-const SWEEP_TOLERANCE_M: f64 = 1e-7;
-
-/// A bend: it lies on the segment `[from, to]` of an obstacle's edge.
-type Edge = [Point3<f64>; 2];
 
 /// A path around obstacles, as points: the start, the bends, the end.
 #[derive(Debug, Clone, PartialEq)]
@@ -52,21 +40,6 @@ impl EdgePath {
             taut,
         }
     }
-}
-
-/// `a`, the bends, `b`, without repeated points.
-fn polyline(
-    a: &Point3<f64>,
-    b: &Point3<f64>,
-    bends: impl IntoIterator<Item = Point3<f64>>,
-) -> Vec<Point3<f64>> {
-    let mut points = vec![*a];
-    for p in bends.into_iter().chain([*b]) {
-        if (p - points[points.len() - 1]).norm() > 1e-9 {
-            points.push(p);
-        }
-    }
-    points
 }
 
 impl World {
@@ -224,45 +197,6 @@ fn chains(points: &[Point2<f64>]) -> Vec<Vec<usize>> {
         .into_iter()
         .filter(|b| !b.is_empty())
         .collect()
-}
-
-/// The shortest path from `a` to `b` bending once on each of `edges` in turn, from the bends `start`:
-/// each bend in turn moves to the point of its edge nearest the straight line between its neighbours
-/// unfolded about the edge, until none moves. Repeated points are dropped.
-fn shortest(
-    a: &Point3<f64>,
-    b: &Point3<f64>,
-    edges: &[Edge],
-    mut bends: Vec<Point3<f64>>,
-) -> Vec<Point3<f64>> {
-    for _ in 0..MAX_SWEEPS {
-        let mut moved = 0.0_f64;
-        for i in 0..bends.len() {
-            let prev = if i == 0 { *a } else { bends[i - 1] };
-            let next = bends.get(i + 1).copied().unwrap_or(*b);
-            let [o, end] = edges[i];
-            let run = end - o;
-            let length = run.norm();
-            if length < 1e-12 {
-                continue;
-            }
-            let u = run / length;
-            let (s1, s2) = ((prev - o).dot(&u), (next - o).dot(&u));
-            let (d1, d2) = (((prev - o) - u * s1).norm(), ((next - o) - u * s2).norm());
-            let s = if d1 + d2 < 1e-15 {
-                (s1 + s2) / 2.0
-            } else {
-                s1 + (s2 - s1) * d1 / (d1 + d2)
-            };
-            let p = o + u * s.clamp(0.0, length);
-            moved = moved.max((p - bends[i]).norm());
-            bends[i] = p;
-        }
-        if moved < SWEEP_TOLERANCE_M {
-            break;
-        }
-    }
-    polyline(a, b, bends)
 }
 
 #[cfg(test)]

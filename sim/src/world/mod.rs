@@ -14,6 +14,7 @@ mod build;
 mod cache_tests;
 mod drive;
 mod edge_paths;
+mod edge_shortening;
 pub(crate) use edge_paths::EdgePath;
 pub mod gltf_mesh;
 mod motion;
