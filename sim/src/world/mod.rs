@@ -28,6 +28,7 @@ mod reflectors;
 mod shapes;
 mod trace;
 pub mod trajectory;
+mod waypoint_path;
 
 use std::path::Path;
 
