@@ -417,22 +417,23 @@ impl FirstPathSearch {
         let acc = &mut self.accumulator;
         acc.start(budget.channel.bandwidth_hz(), budget.prf, cfg.rxpacc);
         let direct_m = unobstructed.length_m;
-        let at = |c: &Candidate| Accumulator::position(direct_m, c.arrival_m() - direct_m);
+        // The accumulator's many draws come from a generator of their own, seeded from the exchange's
+        // stream: one draw there, and the per-tap draws without its indirection.
+        let mut draws = super::cir::cir_rng(rng);
+        let sampling = super::cir::sampling_phase(&mut draws);
+        let at = |c: &Candidate| Accumulator::position(sampling, c.arrival_m() - direct_m);
         for (c, p) in specular {
             // The carrier's phase over the path's electrical length.
             let phase = -2.0 * std::f64::consts::PI * (c.arrival_m() / wavelength_m).fract();
             acc.add_path(at(c), *p, phase);
         }
-        let direct_at = Accumulator::position(direct_m, 0.0);
+        let direct_at = Accumulator::position(sampling, 0.0);
         // Every path but the first-found direct one is multipath the tail's model already holds.
         let traced_mw: f64 = specular
             .iter()
             .filter(|(c, _)| c.class == LinkClass::HardNlos || c.class == LinkClass::Diffracted)
             .map(|(_, p)| 10f64.powf(p / 10.0))
             .sum();
-        // The accumulator's many draws come from a generator of their own, seeded from the exchange's
-        // stream: one draw there, and the per-tap draws without its indirection.
-        let mut draws = super::cir::cir_rng(rng);
         if let Some(tail) = cfg.environment.tail(los) {
             acc.add_tail(&tail, direct_at, reference_dbm, traced_mw, &mut draws);
         }

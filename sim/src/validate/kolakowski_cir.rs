@@ -270,4 +270,64 @@ mod tests {
             );
         }
     }
+
+    /// How the first-path indices of `fp` spread over a tap: the largest share any tenth of a tap
+    /// holds, over the uniform share (1: evenly; 10: all in one tenth).
+    fn crowding(fp: impl Iterator<Item = f64>) -> f64 {
+        let mut deciles = [0usize; 10];
+        let mut n = 0;
+        for x in fp {
+            deciles[((x - x.floor()) * 10.0).min(9.0) as usize] += 1;
+            n += 1;
+        }
+        *deciles.iter().max().unwrap() as f64 * 10.0 / n as f64
+    }
+
+    /// A standing link is sampled at a new phase each exchange: in each of the three logs (the
+    /// devices stand still for a whole file) the chip's first-path index falls in every tenth of a
+    /// tap, none holding more than twice the even share; the simulated chip on the LOS file's
+    /// placement spreads its indices the same way (all in one tenth, were the phase fixed by the
+    /// link's length).
+    #[test]
+    fn the_chip_samples_a_standing_link_at_every_phase() {
+        let data = super::super::default_data_dir();
+        let dir = data.join("kolakowski-uwb-cirs-2018");
+        for (id, label) in LOGS {
+            let (logged, _) = read_log(&dir.join("results").join(format!("{id}.log"))).unwrap();
+            let c = crowding(logged.iter().map(|c| c.fp_index));
+            assert!(
+                c <= 2.0,
+                "{label}: the fullest tenth of a tap holds {c}× its share"
+            );
+        }
+        let placements = super::super::kolakowski::placements_by_file(&dir).unwrap();
+        let (anchor, tag) = placements[&1];
+        let mut scenario = Scenario::from_text(
+            super::super::kolakowski::FLAT.to_string(),
+            Path::new("worlds/validation/kolakowski_flat.toml"),
+        )
+        .unwrap();
+        scenario.config.channel.enable_cir();
+        let world = World::build(&scenario).unwrap();
+        let height = super::super::kolakowski::HEIGHT_M;
+        let poses = LinkPoses::facing(
+            Point3::new(anchor[0], anchor[1], height),
+            Point3::new(tag[0], tag[1], height),
+        );
+        let mut channel = Channel::for_scenario(&scenario.config);
+        let mut rng = stream_rng(7, 0, 0);
+        let mut devices = Devices::draw(channel.params(), 1, &mut rng);
+        let fp: Vec<f64> = (0..400)
+            .filter_map(|k| {
+                let o = channel.exchange(&world, 0, &poses, 0.1 * k as f64, &mut devices, &mut rng);
+                o.cir.map(|c| c.diagnostics.fp_index)
+            })
+            .collect();
+        assert!(fp.len() > 350, "{} of 400 exchanges received", fp.len());
+        let c = crowding(fp.into_iter());
+        assert!(
+            c <= 2.0,
+            "simulated: the fullest tenth of a tap holds {c}× its share"
+        );
+    }
 }

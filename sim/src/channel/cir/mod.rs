@@ -29,7 +29,8 @@
 //!
 //! The accumulator is synthesised over a window of [`WINDOW_TAPS`] taps from [`WINDOW_START`],
 //! with the direct path's delay at [`FIRST_PATH_TAP`] (where the chip places the first path: 745–753
-//! in the Kolakowski logs); the earlier taps of the 1016 (992 at 16 MHz PRF) hold noise only.
+//! in the Kolakowski logs) plus a sampling phase drawn afresh for each exchange
+//! ([`sampling_phase`]); the earlier taps of the 1016 (992 at 16 MHz PRF) hold noise only.
 
 pub mod environment;
 pub mod features;
@@ -58,6 +59,17 @@ pub fn cir_rng(stream: &mut dyn RngCore) -> CirRng {
 
 /// Accumulator index of the direct path's delay.
 pub const FIRST_PATH_TAP: usize = 745;
+
+/// Where within a tap the accumulator samples an exchange's arrivals, 0 to 1, drawn uniformly per
+/// exchange. The receiver's sampling clock runs free of the transmitter's: crystals a few ppm apart
+/// shift it by microseconds (thousands of taps) over the 0.1 s between two exchanges, so the phase
+/// at which a path's pulse is sampled is new each time, even on a link that does not move. The
+/// chip's dumps show it: FP_INDEX of a standing link falls in every tenth of a tap (the test
+/// `the_chip_samples_a_standing_link_at_every_phase`).
+pub fn sampling_phase(draws: &mut CirRng) -> f64 {
+    use rand::Rng;
+    draws.random()
+}
 /// First accumulator index synthesised.
 pub const WINDOW_START: usize = 713;
 /// Taps synthesised: 288 ns, 86 m of excess path after the direct path.
@@ -341,11 +353,11 @@ impl Accumulator {
     }
 
     /// Window position (fractional taps) of a path `excess_m` longer (electrically) than the direct
-    /// path, whose own length is `direct_m`: the direct path at [`FIRST_PATH_TAP`] plus its delay's
-    /// fraction of a tap (the sampling phase).
-    pub fn position(direct_m: f64, excess_m: f64) -> f64 {
+    /// path: the direct path at [`FIRST_PATH_TAP`] plus the exchange's `sampling_phase` (0 to 1, see
+    /// [`sampling_phase`]).
+    pub fn position(sampling_phase: f64, excess_m: f64) -> f64 {
         let c_tap = super::twr::SPEED_OF_LIGHT * TAP_S;
-        (FIRST_PATH_TAP - WINDOW_START) as f64 + (direct_m / c_tap).fract() + excess_m / c_tap
+        (FIRST_PATH_TAP - WINDOW_START) as f64 + sampling_phase + excess_m / c_tap
     }
 
     /// Adds a path of power `power_dbm` with carrier phase `phase_rad` at window position `at`.
