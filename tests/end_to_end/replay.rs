@@ -303,3 +303,60 @@ fn hanyang_cases_meet_the_goals_with_a_calibration_fitted_on_the_other_case() {
     .unwrap_err();
     assert!(e.contains("fit on one log"), "{e}");
 }
+
+/// `--estimator` adds a variant written as a world's `estimators` entry, in `run` and in `replay`:
+/// its row follows the selected ones; a name already taken or a parameter the kind does not have is
+/// refused, naming it.
+#[test]
+fn an_estimator_variant_is_given_on_the_command_line() {
+    let variant = r#"{ name = "ekf_slow", kind = "ekf", slow_accel_psd = 0.01 }"#;
+    let out = uwbsim(&[
+        "run",
+        "--no-record",
+        "--duration",
+        "2",
+        "--estimators",
+        "ls",
+        "--estimator",
+        variant,
+    ])
+    .unwrap();
+    let rows: Vec<&str> = out
+        .lines()
+        .filter_map(|l| l.split_whitespace().next())
+        .filter(|w| ["ls", "ekf_slow+", "ekf_slow"].contains(w))
+        .collect();
+    assert!(
+        rows.contains(&"ls") && rows.iter().any(|r| r.starts_with("ekf_slow")),
+        "{out}"
+    );
+    let case = uwb_sim::validate::default_data_dir()
+        .join("hanyang-outdoor-uwb/Dynamic_measurements/LOS/Trajectory_A/Case_1");
+    let out = uwbsim(&[
+        "replay",
+        case.to_str().unwrap(),
+        "--estimators",
+        "ekf",
+        "--estimator",
+        variant,
+    ])
+    .unwrap();
+    assert!(out.lines().any(|l| l.starts_with("ekf_slow")), "{out}");
+    let taken = r#"{ name = "ekf", kind = "ekf", slow_accel_psd = 0.01 }"#;
+    let e = uwbsim(&[
+        "run",
+        "--no-record",
+        "--duration",
+        "1",
+        "--estimator",
+        taken,
+    ])
+    .unwrap_err();
+    assert!(e.contains("--estimator") && e.contains("\"ekf\""), "{e}");
+    let unknown = r#"{ name = "e2", kind = "ekf", slow_psd = 0.01 }"#;
+    let e = uwbsim(&["replay", case.to_str().unwrap(), "--estimator", unknown]).unwrap_err();
+    assert!(
+        e.contains("slow_psd") && e.contains("slow_accel_psd"),
+        "{e}"
+    );
+}

@@ -58,3 +58,25 @@ pub fn run(cli: Cli, out: &mut dyn Write) -> anyhow::Result<()> {
         Command::Bench(args) => bench::run(&args, out),
     }
 }
+
+/// `--estimator`'s value: one estimator as a world's `estimators` entry writes it.
+fn parse_estimator(text: &str) -> Result<uwb_localize::registry::EstimatorSpec, String> {
+    crate::scenario::estimators::spec_from_text(text)
+}
+
+/// `specs` and the `--estimator` ones after them, refused if a name comes twice.
+fn with_extra(
+    mut specs: Vec<uwb_localize::registry::EstimatorSpec>,
+    extra: &[uwb_localize::registry::EstimatorSpec],
+) -> anyhow::Result<Vec<uwb_localize::registry::EstimatorSpec>> {
+    for e in extra {
+        if specs.iter().any(|s| s.name == e.name) {
+            anyhow::bail!(
+                "--estimator: {:?} is already a name of the run's estimators; give the variant a name of its own",
+                e.name
+            );
+        }
+        specs.push(e.clone());
+    }
+    Ok(specs)
+}

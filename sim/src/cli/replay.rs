@@ -25,6 +25,10 @@ pub struct ReplayArgs {
     /// recording's own (default: a recording's own estimators; every built-in for a log).
     #[arg(long, value_delimiter = ',')]
     pub estimators: Vec<String>,
+    /// One more estimator beside those, written as a world's `estimators` entry: an inline table
+    /// such as `{ name = "ekf_slow", kind = "ekf", slow_accel_psd = 0.01 }` (repeatable).
+    #[arg(long = "estimator", value_name = "TABLE", value_parser = super::parse_estimator)]
+    pub extra_estimators: Vec<uwb_localize::registry::EstimatorSpec>,
     /// Record the replay's estimates and errors to this MCAP file.
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -313,6 +317,7 @@ pub(super) fn run(args: &ReplayArgs, out: &mut dyn Write) -> anyhow::Result<()> 
             let run = read_recorded(&args.input)?;
             let selected =
                 select_estimators(&run.estimators, &args.estimators).map_err(flag_named)?;
+            let selected = super::with_extra(selected, &args.extra_estimators)?;
             let methods: Vec<String> = selected.iter().map(|s| s.name.clone()).collect();
             if args.calibration.is_some()
                 || args.range_calibration.is_some()
@@ -379,6 +384,7 @@ pub(super) fn run(args: &ReplayArgs, out: &mut dyn Write) -> anyhow::Result<()> 
                 &args.estimators,
             )
             .map_err(flag_named)?;
+            let selected = super::with_extra(selected, &args.extra_estimators)?;
             let methods: Vec<String> = selected.iter().map(|s| s.name.clone()).collect();
             let calibration: Calibration = load_json(args.calibration.as_deref(), "calibration")?
                 .unwrap_or_else(Calibration::none);

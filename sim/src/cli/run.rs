@@ -52,6 +52,10 @@ pub struct RunArgs {
     /// (default: the world's list, else every causal built-in).
     #[arg(long, value_delimiter = ',')]
     pub estimators: Vec<String>,
+    /// One more estimator beside those, written as a world's `estimators` entry: an inline table
+    /// such as `{ name = "ekf_slow", kind = "ekf", slow_accel_psd = 0.01 }` (repeatable).
+    #[arg(long = "estimator", value_name = "TABLE", value_parser = super::parse_estimator)]
+    pub extra_estimators: Vec<uwb_localize::registry::EstimatorSpec>,
     /// `--live` and `--speed`.
     #[cfg(feature = "live")]
     #[command(flatten)]
@@ -87,6 +91,7 @@ pub(super) fn run(args: &RunArgs, out: &mut dyn Write) -> anyhow::Result<()> {
     let (seed, duration) = seed_and_duration(&scenario, args.seed, args.duration)?;
     let specs = crate::run::select_specs(&scenario.estimator_specs(), &args.estimators)
         .map_err(|e| anyhow::anyhow!("--estimators: {e}"))?;
+    let specs = super::with_extra(specs, &args.extra_estimators)?;
     if let Some(f) = &scenario.config.robot.follow
         && f.estimator != crate::scenario::follow::TRUTH
         && !specs.iter().any(|s| s.name == f.estimator)

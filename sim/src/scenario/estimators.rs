@@ -70,3 +70,65 @@ pub fn specs_of(entries: &[EstimatorEntry]) -> Result<Vec<EstimatorSpec>, (Optio
     }
     Ok(specs)
 }
+
+/// One estimator written as a world's `estimators` entry is: a built-in name, or an inline table
+/// (`{ name = "ekf_slow", kind = "ekf", slow_accel_psd = 0.01 }`), checked like one; why not, if it
+/// is not one.
+pub fn spec_from_text(text: &str) -> Result<EstimatorSpec, String> {
+    #[derive(Deserialize)]
+    #[serde(deny_unknown_fields)]
+    struct One {
+        estimator: EstimatorEntry,
+    }
+    let text = text.trim();
+    // A bare name is written without quotes on a command line.
+    let quoted;
+    let value = if text.starts_with('{') || text.starts_with('"') {
+        text
+    } else {
+        quoted = format!("{text:?}");
+        &quoted
+    };
+    let one: One = toml::from_str(&format!("estimator = {value}")).map_err(|e| {
+        format!(
+            "{text:?} is neither a name nor an inline table such as {{ name = \"ekf_slow\", kind = \"ekf\", slow_accel_psd = 0.01 }}: {}",
+            e.message()
+        )
+    })?;
+    let spec = one.estimator.spec()?;
+    registry::check_specs(std::slice::from_ref(&spec)).map_err(|e| e.to_string())?;
+    Ok(spec)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_spec_is_read_as_a_world_entry_is() {
+        let s = spec_from_text(r#"{ name = "ekf_slow", kind = "ekf", slow_accel_psd = 0.01 }"#)
+            .unwrap();
+        assert_eq!((s.name.as_str(), s.kind.as_str()), ("ekf_slow", "ekf"));
+        assert_eq!(s.params["slow_accel_psd"], ParamValue::Number(0.01));
+        assert_eq!(
+            spec_from_text("nlls").unwrap(),
+            EstimatorSpec::named("nlls")
+        );
+        for (bad, says) in [
+            (
+                r#"{ name = "e", kind = "ekf", slow_psd = 0.01 }"#,
+                "slow_psd",
+            ),
+            (
+                r#"{ name = "e", kind = "ekf", range_sd_m = -1 }"#,
+                "range_sd_m",
+            ),
+            (r#"{ name = "e", kind = "kalman" }"#, "kalman"),
+            ("{ name = ", "inline table"),
+            ("ekf\nname = 1", "estimator name"),
+        ] {
+            let e = spec_from_text(bad).unwrap_err();
+            assert!(e.contains(says), "{bad}: {e}");
+        }
+    }
+}
