@@ -22,7 +22,7 @@ pub struct FollowConfig {
     pub bearing_deg: f64,
     /// Distance gain: commanded speed per metre of distance error, 1/s (default 2.0: a distance
     /// error decays with a 0.5 s time constant, five updates at 10 Hz, about as fast as a walker
-    /// stops or starts; at 1.0 the robot lags each stop and start by twice that).
+    /// stops or starts).
     #[serde(default = "default_distance_gain")]
     pub distance_gain_per_s: f64,
     /// Bearing gain: commanded yaw rate per radian of bearing error, 1/s (default 2.0).

@@ -59,6 +59,12 @@ pub fn cir_rng(stream: &mut dyn RngCore) -> CirRng {
 
 /// Accumulator index of the direct path's delay.
 pub const FIRST_PATH_TAP: usize = 745;
+/// First accumulator index synthesised.
+pub const WINDOW_START: usize = 713;
+/// Taps synthesised: 288 ns, 86 m of excess path after the direct path.
+pub const WINDOW_TAPS: usize = 288;
+/// Taps at the window's start the noise SD is estimated from (before any path can arrive).
+pub const NOISE_TAPS: usize = 24;
 
 /// Where within a tap the accumulator samples an exchange's arrivals, 0 to 1, drawn uniformly per
 /// exchange. The receiver's sampling clock runs free of the transmitter's: crystals a few ppm apart
@@ -70,12 +76,7 @@ pub fn sampling_phase(draws: &mut CirRng) -> f64 {
     use rand::Rng;
     draws.random()
 }
-/// First accumulator index synthesised.
-pub const WINDOW_START: usize = 713;
-/// Taps synthesised: 288 ns, 86 m of excess path after the direct path.
-pub const WINDOW_TAPS: usize = 288;
-/// Taps at the window's start the noise SD is estimated from (before any path can arrive).
-pub const NOISE_TAPS: usize = 24;
+
 /// The accumulator magnitude the gain control holds the largest tap at, counts: the DWM1001's
 /// FirstPathAmp2 reads 15,070–15,210 (median per distance) at every distance up to 18 m of the
 /// Hanyang static LOS logs, where the reported RX level stays at −79 to −81 dBm.
