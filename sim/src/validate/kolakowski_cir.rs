@@ -237,6 +237,7 @@ pub fn markdown(rows: &[LabelCir]) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::channel::LinkClass;
     use crate::channel::cir::LeadingEdge;
 
     /// The chip's reported first-path index (HLP) against the leading edge the simulated chip finds
@@ -287,7 +288,7 @@ mod tests {
     /// devices stand still for a whole file) the chip's first-path index falls in every tenth of a
     /// tap, none holding more than twice the even share; the simulated chip on the LOS file's
     /// placement spreads its indices the same way (all in one tenth, were the phase fixed by the
-    /// link's length).
+    /// link's length), and at every phase the edge it finds is the direct path's.
     #[test]
     fn the_chip_samples_a_standing_link_at_every_phase() {
         let data = super::super::default_data_dir();
@@ -317,17 +318,27 @@ mod tests {
         let mut channel = Channel::for_scenario(&scenario.config);
         let mut rng = stream_rng(7, 0, 0);
         let mut devices = Devices::draw(channel.params(), 1, &mut rng);
-        let fp: Vec<f64> = (0..400)
+        let received: Vec<(f64, LinkClass)> = (0..400)
             .filter_map(|k| {
                 let o = channel.exchange(&world, 0, &poses, 0.1 * k as f64, &mut devices, &mut rng);
-                o.cir.map(|c| c.diagnostics.fp_index)
+                o.cir.map(|c| (c.diagnostics.fp_index, o.class))
             })
             .collect();
-        assert!(fp.len() > 350, "{} of 400 exchanges received", fp.len());
-        let c = crowding(fp.into_iter());
+        assert!(
+            received.len() > 350,
+            "{} of 400 exchanges received",
+            received.len()
+        );
+        let c = crowding(received.iter().map(|r| r.0));
         assert!(
             c <= 2.0,
             "simulated: the fullest tenth of a tap holds {c}× its share"
+        );
+        // Whatever the phase, the edge is the direct path's: the placement is line of sight.
+        let taken_later = received.iter().filter(|r| r.1 != LinkClass::Los).count();
+        assert_eq!(
+            taken_later, 0,
+            "exchanges whose edge was not the direct path's"
         );
     }
 }

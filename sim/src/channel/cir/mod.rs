@@ -99,9 +99,15 @@ pub const FP_INDEX_FRACTION: f64 = 0.5;
 /// Taps after the leading edge within which its pulse's peak is looked for.
 const PEAK_SEARCH_TAPS: usize = 6;
 /// How far before a geometric path's pulse centre the leading edge may lie for the edge to be that
-/// path's, taps: the pulse crosses the threshold (7–12 % of the peak) 2.1–2.3 SDs, 2.0–2.2 taps,
-/// before its centre; and how far after (the centre's phase within a tap and the interpolation).
-const EDGE_LEAD_TAPS: f64 = 2.5;
+/// path's, taps. The threshold can sit 21.7 dB under the peak tap (the dynamic-range floor: the
+/// test `an_attenuated_first_path_is_missed_and_the_next_taken`), and a path overlapping a strong
+/// first path raises the peak tap above that path's own peak (4.3 dB for one 3.8 dB weaker within
+/// a tap and in phase, as on the Kolakowski LOS placement): the threshold is then 5 % of the first
+/// path's peak, which its pulse crosses √(2·ln 20) = 2.45 SDs, 2.4 taps, before its centre;
+/// interpolating linearly between taps puts the crossing up to 0.3 tap earlier still, and the
+/// noise estimate scatters: 3 taps.
+const EDGE_LEAD_TAPS: f64 = 3.0;
+/// How far after its pulse centre the edge may lie for the edge to be that path's, taps (noise).
 const EDGE_LAG_TAPS: f64 = 0.5;
 
 /// `[channel.cir]`: the channel impulse response per exchange.
