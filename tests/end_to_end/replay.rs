@@ -321,13 +321,12 @@ fn an_estimator_variant_is_given_on_the_command_line() {
         variant,
     ])
     .unwrap();
-    let rows: Vec<&str> = out
+    let first_words: Vec<&str> = out
         .lines()
         .filter_map(|l| l.split_whitespace().next())
-        .filter(|w| ["ls", "ekf_slow+", "ekf_slow"].contains(w))
         .collect();
     assert!(
-        rows.contains(&"ls") && rows.iter().any(|r| r.starts_with("ekf_slow")),
+        first_words.contains(&"ls") && first_words.iter().any(|w| w.starts_with("ekf_slow")),
         "{out}"
     );
     let case = uwb_sim::validate::default_data_dir()

@@ -81,21 +81,18 @@ pub fn spec_from_text(text: &str) -> Result<EstimatorSpec, String> {
         estimator: EstimatorEntry,
     }
     let text = text.trim();
-    // A bare name is written without quotes on a command line.
-    let quoted;
-    let value = if text.starts_with('{') || text.starts_with('"') {
-        text
+    let entry = if text.starts_with('{') {
+        let one: One = toml::from_str(&format!("estimator = {text}")).map_err(|e| {
+            format!(
+                "{text:?} is not an inline table such as {{ name = \"ekf_slow\", kind = \"ekf\", slow_accel_psd = 0.01 }}: {}",
+                e.message()
+            )
+        })?;
+        one.estimator
     } else {
-        quoted = format!("{text:?}");
-        &quoted
+        EstimatorEntry::Name(text.to_string())
     };
-    let one: One = toml::from_str(&format!("estimator = {value}")).map_err(|e| {
-        format!(
-            "{text:?} is neither a name nor an inline table such as {{ name = \"ekf_slow\", kind = \"ekf\", slow_accel_psd = 0.01 }}: {}",
-            e.message()
-        )
-    })?;
-    let spec = one.estimator.spec()?;
+    let spec = entry.spec()?;
     registry::check_specs(std::slice::from_ref(&spec)).map_err(|e| e.to_string())?;
     Ok(spec)
 }

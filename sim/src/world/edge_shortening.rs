@@ -24,7 +24,7 @@ const MAX_HALVINGS: usize = 20;
 const MAX_SWEEPS: usize = 16;
 
 /// The search stops once no bend moves farther than this in a step or a sweep, m.
-pub(crate) const TOLERANCE_M: f64 = 1e-7;
+const TOLERANCE_M: f64 = 1e-7;
 
 /// Most bends the Newton step takes (its scratch lives on the stack); longer chains descend by
 /// coordinates.
