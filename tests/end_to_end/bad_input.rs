@@ -63,6 +63,15 @@ fn wrong_types_and_ranges() {
     );
     let e = error(&format!("{GOOD}[ranging]\nupdate_rate_hz = 0\n"));
     assert!(e.contains("ranging.update_rate_hz"), "{e}");
+    for n in ["0", "17"] {
+        let e = error(&format!("{GOOD}[ranging]\naverage_of = {n}\n"));
+        assert!(
+            e.contains("bad.toml:4:") && e.contains("ranging.average_of") && e.contains("1..16"),
+            "{e}"
+        );
+    }
+    let e = error(&format!("{GOOD}[ranging]\naverage_of = -3\n"));
+    assert!(e.contains("bad.toml:4:14") && e.contains("-3"), "{e}");
     let e = error(&format!("{GOOD}[channel.cir]\nrxpacc = 0\n"));
     assert!(e.contains("channel.cir") && e.contains("rxpacc"), "{e}");
     let e = error(&format!("{GOOD}[channel.cir]\nenvironment = \"moon\"\n"));

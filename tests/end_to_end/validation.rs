@@ -125,10 +125,102 @@ fn dynamic_validation_bands_the_real_and_the_simulated_walk() {
     assert!(rows.iter().all(|r| r[5] != "–"), "{out}");
 }
 
+/// Lag-1..4 autocorrelations of a series' increments between consecutive reports (`None`: a gap).
+fn increment_correlations(series: &[Vec<Option<f64>>]) -> [f64; 4] {
+    let increments: Vec<Vec<Option<f64>>> = series
+        .iter()
+        .map(|s| {
+            s.windows(2)
+                .map(|w| match (w[0], w[1]) {
+                    // A jump of a decimetre between reports is an outlier entering, not noise.
+                    (Some(a), Some(b)) if (b - a).abs() < 0.1 => Some(b - a),
+                    _ => None,
+                })
+                .collect()
+        })
+        .collect();
+    std::array::from_fn(|i| {
+        let lag = i + 1;
+        let pairs: Vec<(f64, f64)> = increments
+            .iter()
+            .flat_map(|d| {
+                d.iter()
+                    .zip(&d[lag..])
+                    .filter_map(|(a, b)| Some(((*a)?, (*b)?)))
+            })
+            .collect();
+        let n = pairs.len() as f64;
+        let (ma, mb) = pairs
+            .iter()
+            .fold((0.0, 0.0), |(x, y), (a, b)| (x + a / n, y + b / n));
+        let (mut sab, mut saa, mut sbb) = (0.0, 0.0, 0.0);
+        for (a, b) in &pairs {
+            sab += (a - ma) * (b - mb);
+            saa += (a - ma) * (a - ma);
+            sbb += (b - mb) * (b - mb);
+        }
+        sab / (saa * sbb).sqrt()
+    })
+}
+
+/// The Hanyang dynamic devices report the mean of their last three ranges: in the LOS walk's logs the
+/// range errors' increments from one report to the next are anticorrelated three reports apart (the
+/// draw that leaves the window) and not one apart (white noise's increments would be, at −0.5). The
+/// walk simulated with the world's `[ranging] average_of = 3` shows the same signature.
+#[test]
+fn the_dynamic_walk_reports_three_range_means_as_the_logs_do() {
+    use uwb_sim::channel::{LinkOutcome, LinkPoses};
+    use uwb_sim::run::{Observer, Simulation, UpdateResult};
+    let case =
+        default_data_dir().join("hanyang-outdoor-uwb/Dynamic_measurements/LOS/Trajectory_A/Case_1");
+    let log = uwb_sim::replay::input::hanyang::read_hanyang(&case).unwrap();
+    let real: Vec<Vec<Option<f64>>> = (0..log.anchors.len())
+        .map(|a| {
+            log.frames
+                .iter()
+                .map(|f| {
+                    let (range, truth) = (f.ranges[a]?, f.truth_in_robot?);
+                    Some(range - (truth - log.anchors[a]).norm())
+                })
+                .collect()
+        })
+        .collect();
+
+    struct Errors(Vec<Vec<Option<f64>>>);
+    impl Observer for Errors {
+        fn link(&mut self, l: &LinkOutcome, _: &LinkPoses) {
+            if self.0.len() <= l.anchor {
+                self.0.resize(l.anchor + 1, Vec::new());
+            }
+            self.0[l.anchor].push(l.range_m.map(|r| r - l.true_range_m));
+        }
+        fn update(&mut self, _: &UpdateResult, _: &uwb_sim::world::World) {}
+    }
+    let world = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../worlds/validation/hanyang_dynamic.toml"
+    );
+    let scenario = uwb_sim::scenario::Scenario::load(world.as_ref()).unwrap();
+    assert_eq!(scenario.config.ranging.average_of, 3);
+    let mut simulated = Errors(Vec::new());
+    let mut sim = Simulation::new(&scenario, 1).unwrap();
+    sim.run(60.0, &mut simulated);
+
+    for (what, series) in [("real", &real), ("simulated", &simulated.0)] {
+        let c = increment_correlations(series);
+        assert!(c[2] < -0.15 && c[0] > -0.2, "{what}: lags 1–4 {c:?}");
+        assert!(
+            c[1].abs() < 0.1 && c[3].abs() < 0.1,
+            "{what}: lags 1–4 {c:?}"
+        );
+    }
+}
+
 /// `--offset-from OTHER`: the antenna-delay offset fitted on another case of the same devices moves
 /// the simulated ranges onto that case's measured median error, and the compared case, left out of
-/// the fit, then has its LS position-error median within 30 % of the real one in at least four of
-/// its five 10 m bands (two with the static data set's offset).
+/// the fit, then has its LS position-error median within 30 % of the real one in all five 10 m bands
+/// and its p95 in at least four; with the static data set's offset the nearest band's median is 1.7
+/// times the real one.
 #[test]
 fn a_held_out_antenna_delay_offset_brings_the_simulated_walk_onto_the_real_one() {
     let dir = default_data_dir().join("hanyang-outdoor-uwb/Dynamic_measurements");
@@ -136,13 +228,15 @@ fn a_held_out_antenna_delay_offset_brings_the_simulated_walk_onto_the_real_one()
         dir.join("LOS/Trajectory_A/Case_1"),
         dir.join("NLOS/Trajectory_A/Case_1"),
     );
-    let ls_within = |out: &str| {
+    // Per LS row: the median's and the p95's sim/real ratios.
+    let ls_ratios = |out: &str| -> Vec<(f64, f64)> {
         out.lines()
             .filter(|l| l.starts_with("| ") && l.contains("| ls |"))
             .map(|l| l.split('|').map(str::trim).collect::<Vec<_>>())
-            .filter(|r| (r[6].parse::<f64>().unwrap() - 1.0).abs() <= 0.3)
-            .count()
+            .map(|r| (r[6].parse().unwrap(), r[9].parse().unwrap()))
+            .collect()
     };
+    let within = |x: f64| (x - 1.0).abs() <= 0.3;
     let args = |extra: &[&str]| {
         let mut a = vec![
             "validate",
@@ -155,8 +249,15 @@ fn a_held_out_antenna_delay_offset_brings_the_simulated_walk_onto_the_real_one()
         crate::uwbsim(&a).unwrap()
     };
     let held_out = args(&["--offset-from", nlos.to_str().unwrap()]);
-    assert!(ls_within(&held_out) >= 4, "{held_out}");
-    assert!(ls_within(&args(&[])) <= 3);
+    let ratios = ls_ratios(&held_out);
+    assert_eq!(ratios.len(), 5, "{held_out}");
+    assert!(ratios.iter().all(|r| within(r.0)), "{held_out}");
+    assert!(
+        ratios.iter().filter(|r| within(r.1)).count() >= 4,
+        "{held_out}"
+    );
+    let preset = args(&[]);
+    assert!(ls_ratios(&preset)[0].0 > 1.3, "{preset}");
     // The fit is on the NLOS case: its measured median range error (+0.126 m against its track)
     // replaces the static devices' offset.
     let line = held_out

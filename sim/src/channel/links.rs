@@ -1,6 +1,7 @@
 //! One exchange: find the first detected path (or take a still link's from the cache), run the
 //! clocks through the TWR exchange on its delay, and assemble the reported range and its errors.
 
+use super::averaged_report::{RandomParts, Window};
 use super::components::{self, PairError};
 use super::first_path::{FirstPath, FirstPathSearch, Lost};
 use super::outcome::{ErrorComponents, LinkClass, LinkOutcome};
@@ -40,11 +41,13 @@ impl LinkPoses {
     }
 }
 
-/// Clocks of the devices: one per anchor and the tag, each with its last update time.
+/// Clocks of the devices: one per anchor and the tag, each with its last update time; and per anchor
+/// the window of the firmware's averaged report.
 #[derive(Debug, Clone)]
 pub struct Devices {
     anchors: Vec<(DeviceClock, f64)>,
     tag: (DeviceClock, f64),
+    reports: Vec<Window>,
 }
 
 impl Devices {
@@ -55,6 +58,7 @@ impl Devices {
                 .map(|_| (DeviceClock::draw(&params.clock, rng), 0.0))
                 .collect(),
             tag: (DeviceClock::draw(&params.clock, rng), 0.0),
+            reports: vec![Window::default(); anchors],
         }
     }
 }
@@ -64,6 +68,8 @@ impl Devices {
 pub struct Channel {
     params: ChannelParams,
     timing: TwrTiming,
+    /// Exchanges each reported range is the mean of (1: its own).
+    average_of: usize,
     search: FirstPathSearch,
     still: StillLinks,
 }
@@ -85,6 +91,7 @@ impl Channel {
         Self {
             params,
             timing,
+            average_of: 1,
             search: FirstPathSearch::default(),
             still: StillLinks::default(),
         }
@@ -99,6 +106,14 @@ impl Channel {
             r.reply_time_s,
             r.final_reply_time_s,
         )
+        .averaging(r.average_of)
+    }
+
+    /// The same channel reporting each range as the mean of its pair's last `n` exchanges (see
+    /// [`super::averaged_report`]); 0 or 1 reports each exchange's own.
+    pub fn averaging(mut self, n: usize) -> Self {
+        self.average_of = n.max(1);
+        self
     }
 
     /// The same channel without the still-link cache: every exchange searches.
@@ -195,19 +210,32 @@ impl Channel {
             delays.one_way_m() / SPEED_OF_LIGHT,
             &jitter[..self.timing.scheme.receptions()],
         );
-        let Ok(outcome) = outcome else {
+        let Ok(mut outcome) = outcome else {
             // Only non-finite or negative delays fail, which the geometry cannot produce; treat as lost.
             return lost(Lost { power_dbm, crossed });
         };
 
         let table = &self.params.pair_error;
-        let pair = PairError {
+        let mut pair = PairError {
             bias_m: table.common_bias_m + table.bias_m.get(anchor).copied().unwrap_or(0.0),
             noise_m: table.sd_m.get(anchor).map_or(0.0, |sd| {
                 let z: f64 = StandardNormal.sample(rng);
                 z * sd
             }),
         };
+        if self.average_of > 1 {
+            let own = RandomParts {
+                jitter_m: outcome.jitter_m,
+                quantisation_m: outcome.quantisation_m,
+                pair_noise_m: pair.noise_m,
+            };
+            let mean = devices.reports[anchor].report(own, self.average_of);
+            outcome.range_m +=
+                mean.jitter_m - own.jitter_m + mean.quantisation_m - own.quantisation_m;
+            outcome.jitter_m = mean.jitter_m;
+            outcome.quantisation_m = mean.quantisation_m;
+            pair.noise_m = mean.pair_noise_m;
+        }
         let (range, components) = components::assemble(true_range_m, &delays, &outcome, pair);
         LinkOutcome {
             anchor,

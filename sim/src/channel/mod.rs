@@ -17,6 +17,7 @@
 //! | channel impulse response, DW1000 diagnostics, leading-edge detection (on demand) | traced paths + IEEE 802.15.4a tail (Molisch et al. 2006); DW1000 user manual §4.7 | [`cir`] |
 
 pub mod antenna;
+mod averaged_report;
 pub mod body;
 pub mod cir;
 mod components;

@@ -139,7 +139,8 @@ fn dynamic(
     )?;
     writeln!(
         out,
-        "horizontal position error per band of the tag's distance from the array centre; no range or bias calibration on either side"
+        "horizontal position error per band of the tag's distance from the array centre; no range or bias calibration on either side; each simulated range the mean of its anchor's last {} exchanges, as the case's devices report them",
+        c.average_of
     )?;
     if let Some(o) = &c.offset {
         writeln!(

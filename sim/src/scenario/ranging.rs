@@ -4,6 +4,10 @@ use serde::Deserialize;
 
 use crate::channel::twr::TwrScheme;
 
+/// Most exchanges a reported range can be the mean of: beyond a second or so at the usual rates the
+/// average smears the motion it is meant to follow.
+pub const MAX_AVERAGE_OF: usize = 16;
+
 /// The exchange schedule: one update polls every anchor in turn, the exchanges evenly spaced over the
 /// update period, so the person moves between the exchanges of one update (DESIGN §4: 6–10 Hz).
 #[derive(Debug, Clone, PartialEq, Deserialize, serde::Serialize)]
@@ -20,6 +24,10 @@ pub struct RangingConfig {
     /// Probability that an exchange is lost for reasons the channel does not model (interference,
     /// collisions), 0–1 (default 0).
     pub dropout_probability: f64,
+    /// Exchanges each reported range is the mean of, per anchor (default 1: each exchange's own).
+    /// Some firmware averages its last few ranges before reporting; see the channel's averaged
+    /// report for what the simulation averages.
+    pub average_of: usize,
 }
 
 impl Default for RangingConfig {
@@ -30,6 +38,7 @@ impl Default for RangingConfig {
             reply_time_s: crate::channel::twr::DEFAULT_REPLY_TIME_S,
             final_reply_time_s: crate::channel::twr::DEFAULT_REPLY_TIME_S,
             dropout_probability: 0.0,
+            average_of: 1,
         }
     }
 }
@@ -60,6 +69,12 @@ impl RangingConfig {
         }
         if !(0.0..=1.0).contains(&self.dropout_probability) {
             return err("dropout_probability", "must be within 0..1");
+        }
+        if !(1..=MAX_AVERAGE_OF).contains(&self.average_of) {
+            return err(
+                "average_of",
+                &format!("must be 1..{MAX_AVERAGE_OF} exchanges"),
+            );
         }
         Ok(())
     }

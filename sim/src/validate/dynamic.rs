@@ -78,6 +78,8 @@ pub struct DynamicComparison {
     pub bands: Vec<Band>,
     /// The offset held out, when it was fitted on another case.
     pub offset: Option<HeldOutOffset>,
+    /// Exchanges each simulated range is the mean of (the world's `[ranging] average_of`).
+    pub average_of: usize,
 }
 
 /// Every simulated range's error (range − true range), m.
@@ -268,6 +270,7 @@ pub fn compare_dynamic(
         methods: METHODS.iter().map(|m| m.to_string()).collect(),
         bands,
         offset,
+        average_of: scenario.config.ranging.average_of,
     })
 }
 
