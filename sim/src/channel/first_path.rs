@@ -13,7 +13,7 @@ use super::outcome::LinkClass;
 use super::reflections::{Reflection, ReflectionSearch};
 use super::twr::SPEED_OF_LIGHT;
 use crate::scenario::channel::ChannelParams;
-use crate::world::{Blocker, Crossing, EdgePath, ObjectId, ObjectKind, World};
+use crate::world::{Blocker, Crossing, EdgePaths, ObjectId, ObjectKind, World};
 use nalgebra::{Isometry3, Point2, Point3, Vector3};
 use rand::RngCore;
 use uwb_localize::SignalLevels;
@@ -87,7 +87,7 @@ pub(super) struct FirstPathSearch {
     /// blocked without them).
     crossings_untraced: bool,
     /// The paths around edges of the current exchange, their candidates and their arrivals.
-    edge_paths: Vec<EdgePath>,
+    edge_paths: EdgePaths,
     diffracted: Vec<(Candidate, f64)>,
     edge_arrivals: Vec<Arrival>,
     /// A leg's crossings, and those of them that count.
@@ -520,6 +520,7 @@ impl FirstPathSearch {
             // Each path shortened, or as found where the shortened one cuts into an obstacle it
             // bends around; tried shortest first.
             let mut tried: Vec<Attempt<'_>> = paths
+                .as_slice()
                 .iter()
                 .map(|p| (length(&p.shortest), &p.shortest, Some(&p.taut)))
                 .collect();

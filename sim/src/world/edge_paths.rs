@@ -8,20 +8,18 @@
 //! the top the bends slide on the edges the vertical plane cuts, which makes it the shortest path
 //! over a box's top edges whatever the angle it crosses them at.
 
-use std::borrow::Cow;
-
 use nalgebra::{Point2, Point3};
 
-use super::edge_shortening::{Edge, polyline, shortest};
+use super::edge_shortening::{Edge, polyline_into, shortest_into};
 use super::outline::Outline;
-use super::planar_hull::{convex_hull, cross};
+use super::planar_hull::{convex_hull_into, cross};
 use super::{ObjectId, World, isometry};
 
 /// A path under an obstacle must pass at least this far above the floor, m.
 const FLOOR_CLEARANCE_M: f64 = 0.01;
 
 /// A path around obstacles, as points: the start, the bends, the end.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Default)]
 pub(crate) struct EdgePath {
     /// The shortest path through the taut string's edges. Its bends may slide off the footprint or
     /// out of the vertical plane, so a leg between bends on different obstacles can cut a corner of
@@ -32,41 +30,97 @@ pub(crate) struct EdgePath {
     pub taut: Vec<Point3<f64>>,
 }
 
-impl EdgePath {
-    fn new(a: &Point3<f64>, b: &Point3<f64>, edges: &[Edge], start: Vec<Point3<f64>>) -> Self {
-        let taut = polyline(a, b, start.iter().copied());
-        Self {
-            shortest: shortest(a, b, edges, start),
-            taut,
+/// The paths [`World::edge_paths`] found, and the space it works in, kept from one call to the next
+/// so that a link's search allocates nothing once warm. Holds no state between calls.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct EdgePaths {
+    paths: Vec<EdgePath>,
+    found: usize,
+    scratch: Scratch,
+}
+
+#[derive(Debug, Clone, Default)]
+struct Scratch {
+    /// Moving obstacles' outlines, placed at their poses.
+    placed: Vec<Outline>,
+    /// The points the hull is taken of, in the plane searched, and the edge each stands for.
+    flat: Vec<Point2<f64>>,
+    edges: Vec<Edge>,
+    order: Vec<usize>,
+    hull: Vec<usize>,
+    chain: Vec<usize>,
+    chain_edges: Vec<Edge>,
+    lengths: Vec<f64>,
+    bends: Vec<Point3<f64>>,
+}
+
+impl EdgePaths {
+    /// The paths of the last call.
+    pub fn as_slice(&self) -> &[EdgePath] {
+        &self.paths[..self.found]
+    }
+
+    /// Adds the path from `a` to `b` through `edges` started from `scratch.bends`: its taut string
+    /// as started and its shortened form.
+    fn push(&mut self, a: &Point3<f64>, b: &Point3<f64>) {
+        if self.found == self.paths.len() {
+            self.paths.push(EdgePath::default());
         }
+        let path = &mut self.paths[self.found];
+        self.found += 1;
+        let s = &mut self.scratch;
+        polyline_into(a, b, s.bends.iter().copied(), &mut path.taut);
+        shortest_into(a, b, &s.chain_edges, &mut s.bends, &mut path.shortest);
     }
 }
 
 impl World {
     /// The paths from `a` to `b` around the opaque objects `objects` (those with an outline), each as
-    /// its points: `a`, the bends, `b`. `out` is cleared first. Whether a path is clear of anything
-    /// else is the caller's to trace.
+    /// its points: `a`, the bends, `b`; `out` holds them ([`EdgePaths::as_slice`]) until the next
+    /// call. Whether a path is clear of anything else is the caller's to trace.
     pub(crate) fn edge_paths(
         &self,
         objects: &[ObjectId],
         a: &Point3<f64>,
         b: &Point3<f64>,
-        out: &mut Vec<EdgePath>,
+        out: &mut EdgePaths,
     ) {
-        out.clear();
-        let outlines: Vec<Cow<'_, Outline>> = objects
-            .iter()
-            .filter_map(|&o| self.outlines.get(o as usize)?.as_ref())
-            .map(|o| match o.mover {
-                None => Cow::Borrowed(o),
-                Some(m) => Cow::Owned(o.placed(&isometry(&self.movers[m].pose))),
-            })
-            .collect();
-        if outlines.is_empty() {
+        out.found = 0;
+        out.scratch.placed.clear();
+        let mut any = false;
+        for &o in objects {
+            if let Some(Some(outline)) = self.outlines.get(o as usize) {
+                any = true;
+                if let Some(m) = outline.mover {
+                    let placed = outline.placed(&isometry(&self.movers[m].pose));
+                    out.scratch.placed.push(placed);
+                }
+            }
+        }
+        if !any {
             return;
         }
-        around_sides(&outlines, a, b, out);
-        over_and_under(&outlines, a, b, out);
+        let placed = std::mem::take(&mut out.scratch.placed);
+        let outlines = self.outlines_of(objects, &placed);
+        around_sides(outlines.clone(), a, b, out);
+        over_and_under(outlines, a, b, out);
+        out.scratch.placed = placed;
+    }
+
+    /// The outlines of `objects` that have one, moving ones as `placed` holds them (in order).
+    fn outlines_of<'w>(
+        &'w self,
+        objects: &'w [ObjectId],
+        placed: &'w [Outline],
+    ) -> impl Iterator<Item = &'w Outline> + Clone + 'w {
+        let mut moving = placed.iter();
+        objects.iter().filter_map(move |&o| {
+            let outline = self.outlines.get(o as usize)?.as_ref()?;
+            match outline.mover {
+                None => Some(outline),
+                Some(_) => moving.next(),
+            }
+        })
     }
 }
 
@@ -85,50 +139,58 @@ impl World {
 }
 
 /// The two paths around the sides of the footprints.
-fn around_sides(
-    outlines: &[Cow<'_, Outline>],
+fn around_sides<'o>(
+    outlines: impl Iterator<Item = &'o Outline>,
     a: &Point3<f64>,
     b: &Point3<f64>,
-    out: &mut Vec<EdgePath>,
+    out: &mut EdgePaths,
 ) {
-    let mut flat = vec![a.xy(), b.xy()];
-    let mut edges: Vec<Edge> = vec![[*a, *a], [*b, *b]];
-    for c in outlines.iter().flat_map(|o| &o.footprint) {
-        flat.push(c.xy);
-        edges.push([
+    let s = &mut out.scratch;
+    s.flat.clear();
+    s.edges.clear();
+    s.flat.extend([a.xy(), b.xy()]);
+    s.edges.extend([[*a, *a], [*b, *b]]);
+    for c in outlines.flat_map(|o| &o.footprint) {
+        s.flat.push(c.xy);
+        s.edges.push([
             Point3::new(c.xy.x, c.xy.y, c.z[0]),
             Point3::new(c.xy.x, c.xy.y, c.z[1]),
         ]);
     }
-    for bends in chains(&flat) {
-        let edges: Vec<Edge> = bends.iter().map(|&i| edges[i]).collect();
-        // Start from the straight line on the unrolled wall, heights clamped to each edge.
-        let mut along = (a.xy() - flat[bends[0]]).norm();
-        let mut lengths = Vec::with_capacity(bends.len());
-        for w in bends.windows(2) {
-            lengths.push(along);
-            along += (flat[w[1]] - flat[w[0]]).norm();
+    convex_hull_into(&s.flat, &mut s.order, &mut s.hull);
+    for side in [Side::Forward, Side::Back] {
+        let s = &mut out.scratch;
+        if !chain(&s.hull, side, &mut s.chain) {
+            continue;
         }
-        lengths.push(along);
-        let total = along + (b.xy() - flat[*bends.last().unwrap_or(&0)]).norm();
-        let start = edges
-            .iter()
-            .zip(&lengths)
-            .map(|(e, s)| {
-                let z = a.z + (b.z - a.z) * s / total;
+        s.chain_edges.clear();
+        s.chain_edges.extend(s.chain.iter().map(|&i| s.edges[i]));
+        // Start from the straight line on the unrolled wall, heights clamped to each edge.
+        let mut along = (a.xy() - s.flat[s.chain[0]]).norm();
+        s.lengths.clear();
+        for w in s.chain.windows(2) {
+            s.lengths.push(along);
+            along += (s.flat[w[1]] - s.flat[w[0]]).norm();
+        }
+        s.lengths.push(along);
+        let last = *s.chain.last().unwrap_or(&0);
+        let total = along + (b.xy() - s.flat[last]).norm();
+        s.bends.clear();
+        s.bends
+            .extend(s.chain_edges.iter().zip(&s.lengths).map(|(e, l)| {
+                let z = a.z + (b.z - a.z) * l / total;
                 Point3::new(e[0].x, e[0].y, z.clamp(e[0].z, e[1].z))
-            })
-            .collect();
-        out.push(EdgePath::new(a, b, &edges, start));
+            }));
+        out.push(a, b);
     }
 }
 
 /// The paths over and under the obstacles' section in the vertical plane through `a` and `b`.
-fn over_and_under(
-    outlines: &[Cow<'_, Outline>],
+fn over_and_under<'o>(
+    outlines: impl Iterator<Item = &'o Outline>,
     a: &Point3<f64>,
     b: &Point3<f64>,
-    out: &mut Vec<EdgePath>,
+    out: &mut EdgePaths,
 ) {
     let run = b.xy() - a.xy();
     let length = run.norm();
@@ -137,13 +199,18 @@ fn over_and_under(
     }
     let along = run / length;
     let normal = nalgebra::Vector2::new(-along.y, along.x);
-    let mut flat = vec![Point2::new(0.0, a.z), Point2::new(length, b.z)];
-    let mut edges: Vec<Edge> = vec![[*a, *a], [*b, *b]];
+    let s = &mut out.scratch;
+    s.flat.clear();
+    s.edges.clear();
+    s.flat
+        .extend([Point2::new(0.0, a.z), Point2::new(length, b.z)]);
+    s.edges.extend([[*a, *a], [*b, *b]]);
+    let (flat, edges) = (&mut s.flat, &mut s.edges);
     let mut cut = |p: &Point3<f64>, edge: Edge| {
         flat.push(Point2::new((p.xy() - a.xy()).dot(&along), p.z));
         edges.push(edge);
     };
-    for &[p, q] in outlines.iter().flat_map(|o| &o.edges) {
+    for &[p, q] in outlines.flat_map(|o| &o.edges) {
         let (dp, dq) = (
             (p.xy() - a.xy()).dot(&normal),
             (q.xy() - a.xy()).dot(&normal),
@@ -156,47 +223,56 @@ fn over_and_under(
             cut(&x, [p, q]);
         }
     }
-    for bends in chains(&flat) {
-        let under = cross(&flat[0], &flat[1], &flat[bends[0]]) < 0.0;
-        if under && bends.iter().any(|&i| flat[i].y < FLOOR_CLEARANCE_M) {
+    convex_hull_into(&s.flat, &mut s.order, &mut s.hull);
+    for side in [Side::Forward, Side::Back] {
+        let s = &mut out.scratch;
+        if !chain(&s.hull, side, &mut s.chain) {
             continue;
         }
-        let edges: Vec<Edge> = bends.iter().map(|&i| edges[i]).collect();
-        let start = bends
-            .iter()
-            .map(|&i| {
-                let s = flat[i];
-                Point3::new(a.x + along.x * s.x, a.y + along.y * s.x, s.y)
-            })
-            .collect();
-        out.push(EdgePath::new(a, b, &edges, start));
+        let under = cross(&s.flat[0], &s.flat[1], &s.flat[s.chain[0]]) < 0.0;
+        if under && s.chain.iter().any(|&i| s.flat[i].y < FLOOR_CLEARANCE_M) {
+            continue;
+        }
+        s.chain_edges.clear();
+        s.chain_edges.extend(s.chain.iter().map(|&i| s.edges[i]));
+        s.bends.clear();
+        s.bends.extend(s.chain.iter().map(|&i| {
+            let f = s.flat[i];
+            Point3::new(a.x + along.x * f.x, a.y + along.y * f.x, f.y)
+        }));
+        out.push(a, b);
     }
 }
 
-/// The two chains of the hull of `points` from point 0 to point 1, without their ends; none unless both
-/// are corners of the hull, and only those with a corner between.
-fn chains(points: &[Point2<f64>]) -> Vec<Vec<usize>> {
-    let hull = convex_hull(points);
+/// Which way round the hull a chain runs from point 0 to point 1.
+#[derive(Debug, Clone, Copy)]
+enum Side {
+    Forward,
+    Back,
+}
+
+/// The chain of `hull` (corner indices, counter-clockwise) from point 0 to point 1 on `side`, without
+/// its ends, into `out`: false (and `out` empty) unless both are corners of the hull with a corner
+/// between them on that side.
+fn chain(hull: &[usize], side: Side, out: &mut Vec<usize>) -> bool {
+    out.clear();
     let (Some(from), Some(to)) = (
         hull.iter().position(|&i| i == 0),
         hull.iter().position(|&i| i == 1),
     ) else {
-        return Vec::new();
+        return false;
     };
     let n = hull.len();
-    let walk = |step: usize| {
-        let mut bends = Vec::new();
-        let mut k = (from + step) % n;
-        while k != to {
-            bends.push(hull[k]);
-            k = (k + step) % n;
-        }
-        bends
+    let step = match side {
+        Side::Forward => 1,
+        Side::Back => n - 1,
     };
-    [walk(1), walk(n - 1)]
-        .into_iter()
-        .filter(|b| !b.is_empty())
-        .collect()
+    let mut k = (from + step) % n;
+    while k != to {
+        out.push(hull[k]);
+        k = (k + step) % n;
+    }
+    !out.is_empty()
 }
 
 #[cfg(test)]
@@ -221,11 +297,10 @@ mod tests {
     }
 
     fn paths(outline: Outline, a: Point3<f64>, b: Point3<f64>) -> Vec<Vec<Point3<f64>>> {
-        let outlines = [Cow::Owned(outline)];
-        let mut out = Vec::new();
-        around_sides(&outlines, &a, &b, &mut out);
-        over_and_under(&outlines, &a, &b, &mut out);
-        out.into_iter().map(|p| p.shortest).collect()
+        let mut out = EdgePaths::default();
+        around_sides([&outline].into_iter(), &a, &b, &mut out);
+        over_and_under([&outline].into_iter(), &a, &b, &mut out);
+        out.as_slice().iter().map(|p| p.shortest.clone()).collect()
     }
 
     #[test]
@@ -289,25 +364,23 @@ mod tests {
                     (Isometry3::new(Vector3::new(x, y, lift + hz), Vector3::z() * yaw), [hx, hy, hz])
                 })
                 .collect();
-            let outlines: Vec<Cow<'_, Outline>> = placed
+            let outlines: Vec<Outline> = placed
                 .iter()
                 .map(|(pose, h)| {
-                    Cow::Owned(
-                        Outline::of(&Cuboid::new(Vector::new(h[0], h[1], h[2])), pose, None).unwrap(),
-                    )
+                    Outline::of(&Cuboid::new(Vector::new(h[0], h[1], h[2])), pose, None).unwrap()
                 })
                 .collect();
             let (a, b) = (Point3::new(0.0, ya, za), Point3::new(6.0, yb, zb));
-            let mut out = Vec::new();
-            around_sides(&outlines, &a, &b, &mut out);
-            over_and_under(&outlines, &a, &b, &mut out);
+            let mut out = EdgePaths::default();
+            around_sides(outlines.iter(), &a, &b, &mut out);
+            over_and_under(outlines.iter(), &a, &b, &mut out);
             let inside = |p: &Point3<f64>| {
                 placed.iter().any(|(pose, h)| {
                     let l = pose.inverse_transform_point(p);
                     l.x.abs() < h[0] - 1e-6 && l.y.abs() < h[1] - 1e-6 && l.z.abs() < h[2] - 1e-6
                 })
             };
-            for EdgePath { shortest, taut } in &out {
+            for EdgePath { shortest, taut } in out.as_slice() {
                 prop_assert!(length(shortest) <= length(taut) + 1e-9);
                 let p = taut;
                 prop_assert_eq!(p[0], a);
@@ -332,9 +405,9 @@ mod tests {
         ) {
             let outline = block([d / 2.0, w / 2.0, 1.0], [3.0, 0.0, 1.0], yaw);
             let (a, b) = (Point3::new(0.0, ya, za), Point3::new(6.0, yb, zb));
-            let mut out = Vec::new();
-            around_sides(&[Cow::Borrowed(&outline)], &a, &b, &mut out);
-            for p in out.iter().map(|p| &p.shortest) {
+            let mut out = EdgePaths::default();
+            around_sides([&outline].into_iter(), &a, &b, &mut out);
+            for p in out.as_slice().iter().map(|p| &p.shortest) {
                 let planar: f64 = p.windows(2).map(|s| (s[1].xy() - s[0].xy()).norm()).sum();
                 let expected = (planar * planar + (zb - za).powi(2)).sqrt();
                 prop_assert!((length(p) - expected).abs() < 1e-9, "{} vs {expected}", length(p));

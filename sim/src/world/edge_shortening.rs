@@ -33,37 +33,52 @@ const MAX_NEWTON_BENDS: usize = 8;
 /// Legs shorter than this, m, make the Newton step undefined (the Hessian grows as 1/length).
 const SHORTEST_LEG_M: f64 = 1e-9;
 
-/// The shortest path from `a` to `b` bending once on each of `edges` in turn, started from the
-/// bends `start` (one per edge, on it): `a`, the bends, `b`, without repeated points.
+/// [`shortest_into`] from `start`, as a new polyline.
+#[cfg(test)]
 pub(crate) fn shortest(
     a: &Point3<f64>,
     b: &Point3<f64>,
     edges: &[Edge],
     start: Vec<Point3<f64>>,
 ) -> Vec<Point3<f64>> {
-    let mut bends = start;
-    // A path already at its shortest (around upright sides the start is) costs one sweep.
-    if sweep(a, b, edges, &mut bends) >= TOLERANCE_M
-        && !(bends.len() <= MAX_NEWTON_BENDS && newton(a, b, edges, &mut bends))
-    {
-        coordinate_descent(a, b, edges, &mut bends);
-    }
-    polyline(a, b, bends)
+    let (mut bends, mut out) = (start, Vec::new());
+    shortest_into(a, b, edges, &mut bends, &mut out);
+    out
 }
 
-/// `a`, the bends, `b`, without repeated points.
-pub(crate) fn polyline(
+/// The shortest path from `a` to `b` bending once on each of `edges` in turn, started from the
+/// bends `bends` (one per edge, on it; left at the shortest path's): into `out`, `a`, the bends, `b`,
+/// without repeated points.
+pub(crate) fn shortest_into(
+    a: &Point3<f64>,
+    b: &Point3<f64>,
+    edges: &[Edge],
+    bends: &mut [Point3<f64>],
+    out: &mut Vec<Point3<f64>>,
+) {
+    // A path already at its shortest (around upright sides the start is) costs one sweep.
+    if sweep(a, b, edges, bends) >= TOLERANCE_M
+        && !(bends.len() <= MAX_NEWTON_BENDS && newton(a, b, edges, bends))
+    {
+        coordinate_descent(a, b, edges, bends);
+    }
+    polyline_into(a, b, bends.iter().copied(), out);
+}
+
+/// `a`, the bends, `b`, without repeated points, into `points` (cleared first).
+pub(crate) fn polyline_into(
     a: &Point3<f64>,
     b: &Point3<f64>,
     bends: impl IntoIterator<Item = Point3<f64>>,
-) -> Vec<Point3<f64>> {
-    let mut points = vec![*a];
+    points: &mut Vec<Point3<f64>>,
+) {
+    points.clear();
+    points.push(*a);
     for p in bends.into_iter().chain([*b]) {
         if (p - points[points.len() - 1]).norm() > 1e-9 {
             points.push(p);
         }
     }
-    points
 }
 
 /// Length of `a`, the bends, `b`, m.
@@ -330,7 +345,9 @@ mod tests {
             for _ in 0..300 {
                 coordinate_descent(&a, &b, &edges, &mut reference);
             }
-            let reference = polyline(&a, &b, reference);
+            let mut points = Vec::new();
+            polyline_into(&a, &b, reference, &mut points);
+            let reference = points;
             prop_assert!(total(&found) <= total(&reference) + 1e-9,
                 "{} > {}", total(&found), total(&reference));
             prop_assert!(total(&found) >= (b - a).norm() - 1e-12);

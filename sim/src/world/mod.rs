@@ -15,7 +15,7 @@ mod cache_tests;
 mod drive;
 mod edge_paths;
 mod edge_shortening;
-pub(crate) use edge_paths::EdgePath;
+pub(crate) use edge_paths::EdgePaths;
 pub mod gltf_mesh;
 mod motion;
 mod near_faces;

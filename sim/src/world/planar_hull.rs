@@ -11,9 +11,20 @@ pub(super) fn cross(o: &Point2<f64>, a: &Point2<f64>, b: &Point2<f64>) -> f64 {
 /// point; points on an edge and repeated points are left out. Fewer than three corners when the points
 /// are collinear.
 pub(super) fn convex_hull(points: &[Point2<f64>]) -> Vec<usize> {
-    let mut order: Vec<usize> = (0..points.len())
-        .filter(|&i| points[i].x.is_finite() && points[i].y.is_finite())
-        .collect();
+    let (mut order, mut hull) = (Vec::new(), Vec::new());
+    convex_hull_into(points, &mut order, &mut hull);
+    hull
+}
+
+/// [`convex_hull`] into `hull`, with `order` as scratch space (both cleared first).
+pub(super) fn convex_hull_into(
+    points: &[Point2<f64>],
+    order: &mut Vec<usize>,
+    hull: &mut Vec<usize>,
+) {
+    order.clear();
+    hull.clear();
+    order.extend((0..points.len()).filter(|&i| points[i].x.is_finite() && points[i].y.is_finite()));
     order.sort_by(|&i, &j| {
         points[i]
             .x
@@ -23,7 +34,8 @@ pub(super) fn convex_hull(points: &[Point2<f64>]) -> Vec<usize> {
     });
     order.dedup_by(|i, j| points[*i] == points[*j]);
     if order.len() < 3 {
-        return order;
+        hull.extend_from_slice(order);
+        return;
     }
     // A turn this close to straight (relative to the points' spread) counts as straight.
     let spread = order
@@ -31,7 +43,6 @@ pub(super) fn convex_hull(points: &[Point2<f64>]) -> Vec<usize> {
         .map(|&i| points[i].coords.norm())
         .fold(1.0_f64, f64::max);
     let eps = 1e-12 * spread * spread;
-    let mut hull: Vec<usize> = Vec::with_capacity(2 * order.len());
     let chain = |hull: &mut Vec<usize>, i: usize, floor: usize| {
         while hull.len() >= floor + 2
             && cross(
@@ -44,15 +55,14 @@ pub(super) fn convex_hull(points: &[Point2<f64>]) -> Vec<usize> {
         }
         hull.push(i);
     };
-    for &i in &order {
-        chain(&mut hull, i, 0);
+    for &i in order.iter() {
+        chain(hull, i, 0);
     }
     let lower = hull.len() - 1;
     for &i in order.iter().rev().skip(1) {
-        chain(&mut hull, i, lower);
+        chain(hull, i, lower);
     }
     hull.pop();
-    hull
 }
 
 #[cfg(test)]
