@@ -66,7 +66,7 @@ fn wrong_types_and_ranges() {
     for n in ["0", "17"] {
         let e = error(&format!("{GOOD}[ranging]\naverage_of = {n}\n"));
         assert!(
-            e.contains("bad.toml:4:") && e.contains("ranging.average_of") && e.contains("1..16"),
+            e.contains("bad.toml:4:") && e.contains("ranging.average_of") && e.contains("1–16"),
             "{e}"
         );
     }

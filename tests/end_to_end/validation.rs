@@ -233,7 +233,13 @@ fn a_held_out_antenna_delay_offset_brings_the_simulated_walk_onto_the_real_one()
         out.lines()
             .filter(|l| l.starts_with("| ") && l.contains("| ls |"))
             .map(|l| l.split('|').map(str::trim).collect::<Vec<_>>())
-            .map(|r| (r[6].parse().unwrap(), r[9].parse().unwrap()))
+            .map(|r| {
+                let ratio = |i: usize| -> f64 {
+                    r[i].parse()
+                        .unwrap_or_else(|_| panic!("column {i} of {r:?} is no ratio:\n{out}"))
+                };
+                (ratio(6), ratio(9))
+            })
             .collect()
     };
     let within = |x: f64| (x - 1.0).abs() <= 0.3;
@@ -257,7 +263,8 @@ fn a_held_out_antenna_delay_offset_brings_the_simulated_walk_onto_the_real_one()
         "{held_out}"
     );
     let preset = args(&[]);
-    assert!(ls_ratios(&preset)[0].0 > 1.3, "{preset}");
+    let nearest = ls_ratios(&preset).first().copied();
+    assert!(nearest.is_some_and(|r| r.0 > 1.3), "{preset}");
     // The fit is on the NLOS case: its measured median range error (+0.126 m against its track)
     // replaces the static devices' offset.
     let line = held_out

@@ -4,16 +4,20 @@
 //!
 //! The mean is taken as stamped at its window's centre, where a pipeline that knows the average puts
 //! it (the Hanyang reader's range delay does so for the real logs). Centred, the mean of a smooth
-//! term (the true range, antenna group delay, level bias, clock drift) is its centre value to second
-//! order in the window's span: for a tag passing at speed v and distance r, the range curves by at
-//! most v²/r, so a 0.2 s window at 1.5 m/s and 5 m moves it by under 0.2 mm. What the average does
-//! change is the exchange-to-exchange randomness: the leading-edge jitter, the timestamp rounding and
+//! term (the true range, antenna group delay, level bias, clock drift) differs from its centre value
+//! only at second order in the window's span: for a tag passing at speed v and distance r the range
+//! curves by at most r'' = v²/r, and the mean of three samples h apart sits r''·h²/3 off the centre
+//! one, 1.5 mm at 1.5 m/s, 5 m and 10 Hz. What the average does change is the exchange-to-exchange
+//! randomness: the leading-edge jitter, the timestamp rounding and
 //! the pair's noise draw are reported as their means over the window, which keeps their statistics
 //! (a moving average of N independent draws: variance / N, correlated over N − 1 reports) whichever
 //! end of the window is simulated. A change of first path inside the window is reported at once,
 //! where the firmware would spread it over N reports.
 
 use std::collections::VecDeque;
+
+use super::components::PairError;
+use super::twr::TwrOutcome;
 
 /// The random parts of one exchange's error, m.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -53,12 +57,37 @@ impl Window {
             pair_noise_m: sum.pair_noise_m / k,
         }
     }
+
+    /// Forgets the last exchange added: one lost after the channel (interference), which the
+    /// firmware never received.
+    pub fn forget_last(&mut self) {
+        self.0.pop_back();
+    }
+
+    /// Replaces an exchange's random parts in `twr` and `pair` by their means over the window (with
+    /// this exchange added), and `twr.range_m` by the range that follows, so that the error
+    /// components still add up to the error.
+    pub fn average(&mut self, twr: &mut TwrOutcome, pair: &mut PairError, n: usize) {
+        let own = RandomParts {
+            jitter_m: twr.jitter_m,
+            quantisation_m: twr.quantisation_m,
+            pair_noise_m: pair.noise_m,
+        };
+        let mean = self.report(own, n);
+        twr.range_m += mean.jitter_m - own.jitter_m + mean.quantisation_m - own.quantisation_m;
+        twr.jitter_m = mean.jitter_m;
+        twr.quantisation_m = mean.quantisation_m;
+        pair.noise_m = mean.pair_noise_m;
+    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::channel::components::{PathDelays, assemble};
+    use crate::channel::twr::{self, DeviceClock, SPEED_OF_LIGHT, TwrScheme, TwrTiming};
     use crate::rng::stream_rng;
+    use rand::Rng;
     use rand_distr::{Distribution, StandardNormal};
 
     fn parts(j: f64) -> RandomParts {
@@ -87,6 +116,72 @@ mod tests {
             .map(|j| w.report(parts(j), 3).jitter_m)
             .collect();
         assert_eq!(got, [3.0, 4.5, 6.0, 5.0, 4.0]);
+    }
+
+    /// An exchange lost after the channel leaves the window as it was: the next report is the mean of
+    /// the last three received.
+    #[test]
+    fn a_lost_exchange_is_forgotten() {
+        let mut w = Window::default();
+        for j in [3.0, 6.0, 9.0] {
+            w.report(parts(j), 3);
+        }
+        w.report(parts(300.0), 3);
+        w.forget_last();
+        assert_eq!(w.report(parts(0.0), 3).jitter_m, 5.0);
+    }
+
+    /// Averaged exchanges still satisfy range − true range = the components' total, and report the
+    /// jitter, rounding and pair noise as the means of the last three exchanges' own: DS-TWR with
+    /// drifting clocks on the DW1000's tick, random jitter and pair noise, over 200 exchanges.
+    #[test]
+    fn averaged_components_add_up_to_the_error() {
+        let timing = TwrTiming {
+            scheme: TwrScheme::DsTwr,
+            reply_time_s: 290e-6,
+            final_reply_time_s: 290e-6,
+            tick_s: 15.65e-12,
+        };
+        let (tag, anchor) = (
+            DeviceClock::new(12e-6, 3e-10),
+            DeviceClock::new(-7e-6, -2e-10),
+        );
+        let mut rng = stream_rng(3, 0, 0);
+        let (mut w, mut raw) = (Window::default(), Vec::new());
+        for k in 0..200 {
+            let true_range = 6.0 + 0.01 * k as f64;
+            let delays = PathDelays {
+                length_m: true_range,
+                antenna_m: 0.03,
+                level_bias_m: -0.05,
+                ..PathDelays::default()
+            };
+            let jitter: [f64; 3] = std::array::from_fn(|_| rng.random_range(-2e-10..2e-10));
+            let mut out = twr::exchange(
+                &timing,
+                &tag,
+                &anchor,
+                delays.one_way_m() / SPEED_OF_LIGHT,
+                &jitter,
+            )
+            .unwrap();
+            let mut pair = PairError {
+                bias_m: 0.02,
+                noise_m: rng.random_range(-0.05..0.05),
+            };
+            raw.push([out.jitter_m, out.quantisation_m, pair.noise_m]);
+            w.average(&mut out, &mut pair, 3);
+            let (range, c) = assemble(true_range, &delays, &out, pair);
+            assert!(
+                (range - true_range - c.total()).abs() < 1e-9,
+                "exchange {k}"
+            );
+            let last = &raw[raw.len().saturating_sub(3)..];
+            let mean = |i: usize| last.iter().map(|r| r[i]).sum::<f64>() / last.len() as f64;
+            assert!((c.jitter_m - mean(0)).abs() < 1e-12, "exchange {k}");
+            assert!((c.quantisation_m - mean(1)).abs() < 1e-12, "exchange {k}");
+            assert!((c.pair_noise_m - mean(2)).abs() < 1e-12, "exchange {k}");
+        }
     }
 
     /// A moving average of N independent unit draws has variance 1/N and lag-k autocorrelation

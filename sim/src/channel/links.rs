@@ -1,7 +1,7 @@
 //! One exchange: find the first detected path (or take a still link's from the cache), run the
 //! clocks through the TWR exchange on its delay, and assemble the reported range and its errors.
 
-use super::averaged_report::{RandomParts, Window};
+use super::averaged_report::Window;
 use super::components::{self, PairError};
 use super::first_path::{FirstPath, FirstPathSearch, Lost};
 use super::outcome::{ErrorComponents, LinkClass, LinkOutcome};
@@ -51,6 +51,14 @@ pub struct Devices {
 }
 
 impl Devices {
+    /// Forgets anchor `anchor`'s last exchange in its averaged report: the exchange was lost after
+    /// the channel (interference, collisions), so the firmware never received it.
+    pub(crate) fn forget_last_report(&mut self, anchor: usize) {
+        if let Some(w) = self.reports.get_mut(anchor) {
+            w.forget_last();
+        }
+    }
+
     /// Draws the devices of a run.
     pub fn draw(params: &ChannelParams, anchors: usize, rng: &mut impl Rng) -> Self {
         Self {
@@ -224,17 +232,7 @@ impl Channel {
             }),
         };
         if self.average_of > 1 {
-            let own = RandomParts {
-                jitter_m: outcome.jitter_m,
-                quantisation_m: outcome.quantisation_m,
-                pair_noise_m: pair.noise_m,
-            };
-            let mean = devices.reports[anchor].report(own, self.average_of);
-            outcome.range_m +=
-                mean.jitter_m - own.jitter_m + mean.quantisation_m - own.quantisation_m;
-            outcome.jitter_m = mean.jitter_m;
-            outcome.quantisation_m = mean.quantisation_m;
-            pair.noise_m = mean.pair_noise_m;
+            devices.reports[anchor].average(&mut outcome, &mut pair, self.average_of);
         }
         let (range, components) = components::assemble(true_range_m, &delays, &outcome, pair);
         LinkOutcome {

@@ -139,9 +139,15 @@ fn dynamic(
     )?;
     writeln!(
         out,
-        "horizontal position error per band of the tag's distance from the array centre; no range or bias calibration on either side; each simulated range the mean of its anchor's last {} exchanges, as the case's devices report them",
-        c.average_of
+        "horizontal position error per band of the tag's distance from the array centre; no range or bias calibration on either side"
     )?;
+    if c.average_of > 1 {
+        writeln!(
+            out,
+            "each simulated range is the mean of its anchor's last {} exchanges (the world's [ranging] average_of)",
+            c.average_of
+        )?;
+    }
     if let Some(o) = &c.offset {
         writeln!(
             out,

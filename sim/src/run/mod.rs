@@ -320,6 +320,7 @@ impl Simulation {
                 // so the stream does not depend on the channel's outcome.
                 let drop: f64 = self.dropout_rng.random();
                 if drop < ranging.dropout_probability && outcome.range_m.is_some() {
+                    self.devices.forget_last_report(k);
                     outcome.range_m = None;
                     outcome.class = LinkClass::Lost;
                     outcome.components = Default::default();

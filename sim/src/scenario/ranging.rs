@@ -4,8 +4,9 @@ use serde::Deserialize;
 
 use crate::channel::twr::TwrScheme;
 
-/// Most exchanges a reported range can be the mean of: beyond a second or so at the usual rates the
-/// average smears the motion it is meant to follow.
+/// Most exchanges a reported range can be the mean of: the simulation takes the mean as centred on
+/// the exchange (see the channel's averaged report), which holds while the window spans a fraction
+/// of a second at the usual rates.
 pub const MAX_AVERAGE_OF: usize = 16;
 
 /// The exchange schedule: one update polls every anchor in turn, the exchanges evenly spaced over the
@@ -73,7 +74,7 @@ impl RangingConfig {
         if !(1..=MAX_AVERAGE_OF).contains(&self.average_of) {
             return err(
                 "average_of",
-                &format!("must be 1..{MAX_AVERAGE_OF} exchanges"),
+                &format!("must be 1–{MAX_AVERAGE_OF} exchanges"),
             );
         }
         Ok(())

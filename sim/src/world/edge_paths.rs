@@ -31,7 +31,8 @@ pub(crate) struct EdgePath {
 }
 
 /// The paths [`World::edge_paths`] found, and the space it works in, kept from one call to the next
-/// so that a link's search allocates nothing once warm. Holds no state between calls.
+/// so that, once warm, a search around static obstacles allocates nothing. Between calls it holds
+/// only the last call's paths and spare capacity.
 #[derive(Debug, Clone, Default)]
 pub(crate) struct EdgePaths {
     paths: Vec<EdgePath>,
@@ -60,8 +61,8 @@ impl EdgePaths {
         &self.paths[..self.found]
     }
 
-    /// Adds the path from `a` to `b` through `edges` started from `scratch.bends`: its taut string
-    /// as started and its shortened form.
+    /// Adds the path from `a` to `b` through the scratch's `chain_edges`, started from its `bends`:
+    /// its taut string as started and its shortened form.
     fn push(&mut self, a: &Point3<f64>, b: &Point3<f64>) {
         if self.found == self.paths.len() {
             self.paths.push(EdgePath::default());
@@ -88,13 +89,11 @@ impl World {
         out.found = 0;
         out.scratch.placed.clear();
         let mut any = false;
-        for &o in objects {
-            if let Some(Some(outline)) = self.outlines.get(o as usize) {
-                any = true;
-                if let Some(m) = outline.mover {
-                    let placed = outline.placed(&isometry(&self.movers[m].pose));
-                    out.scratch.placed.push(placed);
-                }
+        for outline in objects.iter().filter_map(|&o| self.outline(o)) {
+            any = true;
+            if let Some(m) = outline.mover {
+                let placed = outline.placed(&isometry(&self.movers[m].pose));
+                out.scratch.placed.push(placed);
             }
         }
         if !any {
@@ -107,7 +106,13 @@ impl World {
         out.scratch.placed = placed;
     }
 
-    /// The outlines of `objects` that have one, moving ones as `placed` holds them (in order).
+    /// Object `object`'s outline, as built (a moving one about its own pose), if it has one.
+    fn outline(&self, object: ObjectId) -> Option<&Outline> {
+        self.outlines.get(object as usize)?.as_ref()
+    }
+
+    /// The outlines of `objects` that have one, moving ones as `placed` holds them: placed in the
+    /// same order, by the same [`World::outline`] filter.
     fn outlines_of<'w>(
         &'w self,
         objects: &'w [ObjectId],
@@ -115,7 +120,7 @@ impl World {
     ) -> impl Iterator<Item = &'w Outline> + Clone + 'w {
         let mut moving = placed.iter();
         objects.iter().filter_map(move |&o| {
-            let outline = self.outlines.get(o as usize)?.as_ref()?;
+            let outline = self.outline(o)?;
             match outline.mover {
                 None => Some(outline),
                 Some(_) => moving.next(),
@@ -374,6 +379,16 @@ mod tests {
             let mut out = EdgePaths::default();
             around_sides(outlines.iter(), &a, &b, &mut out);
             over_and_under(outlines.iter(), &a, &b, &mut out);
+            // Buffers kept from another search (here the same boxes between other ends) give the
+            // paths a fresh search gives.
+            let mut reused = EdgePaths::default();
+            let (c, d) = (Point3::new(6.0, yb, zb), Point3::new(0.0, ya, za));
+            around_sides(outlines.iter(), &c, &d, &mut reused);
+            over_and_under(outlines.iter(), &c, &d, &mut reused);
+            reused.found = 0;
+            around_sides(outlines.iter(), &a, &b, &mut reused);
+            over_and_under(outlines.iter(), &a, &b, &mut reused);
+            prop_assert_eq!(reused.as_slice(), out.as_slice());
             let inside = |p: &Point3<f64>| {
                 placed.iter().any(|(pose, h)| {
                     let l = pose.inverse_transform_point(p);
