@@ -402,10 +402,10 @@ fn a_link_held_still_gives_what_fresh_evaluations_give() {
     }
 }
 
-/// |Γ_TM|² of a wave in the plane of incidence (upright antennas over a floor) meeting a material of
-/// permittivity ε' − jε'' at incidence cos θ: Γ = (η cos θ − √(η − sin²θ)) / (η cos θ + √(η − sin²θ)),
-/// ITU-R P.2040 Eq. (31b), in complex arithmetic written out here.
-fn gamma_tm_squared(cos: f64, re: f64, im: f64) -> f64 {
+/// Γ_TM (re, im) of a wave in the plane of incidence (upright antennas over a floor) meeting a
+/// material of permittivity ε' − jε'' at incidence cos θ: Γ = (η cos θ − √(η − sin²θ)) /
+/// (η cos θ + √(η − sin²θ)), ITU-R P.2040 Eq. (31b), in complex arithmetic written out here.
+fn gamma_tm(cos: f64, re: f64, im: f64) -> (f64, f64) {
     let sin2 = 1.0 - cos * cos;
     // √(a − jb) for the principal root: (p, −q) with p = √((|z| + a)/2), q = √((|z| − a)/2).
     let (a, b) = (re - sin2, im);
@@ -414,7 +414,22 @@ fn gamma_tm_squared(cos: f64, re: f64, im: f64) -> f64 {
     let (ec_re, ec_im) = (re * cos, -im * cos);
     let (num_re, num_im) = (ec_re - p, ec_im - q);
     let (den_re, den_im) = (ec_re + p, ec_im + q);
-    (num_re * num_re + num_im * num_im) / (den_re * den_re + den_im * den_im)
+    let den2 = den_re * den_re + den_im * den_im;
+    (
+        (num_re * den_re + num_im * den_im) / den2,
+        (num_im * den_re - num_re * den_im) / den2,
+    )
+}
+
+fn gamma_tm_squared(cos: f64, re: f64, im: f64) -> f64 {
+    let (g_re, g_im) = gamma_tm(cos, re, im);
+    g_re * g_re + g_im * g_im
+}
+
+/// ε'' of ITU-R P.2040 concrete (σ = 0.0462·f^0.7822 S/m, f in GHz) at `f` Hz: σ / (2π f ε0).
+fn concrete_eps_im(f: f64) -> f64 {
+    let sigma = 0.0462 * (f / 1e9f64).powf(0.7822);
+    sigma / (2.0 * std::f64::consts::PI * f * 8.854_187_812_8e-12)
 }
 
 /// Over a concrete floor (ITU-R P.2040: εr' = 5.24, σ = 0.0462·f^0.7822 S/m at f = 6.4896 GHz) with
@@ -424,9 +439,7 @@ fn gamma_tm_squared(cos: f64, re: f64, im: f64) -> f64 {
 #[test]
 fn the_levels_sum_the_direct_path_and_the_floor_bounce() {
     let s = scenario(&format!("{BASE}{}{EXACT_CHANNEL}", person(0.0, 0.0, false)));
-    let f = 6.4896e9;
-    let sigma = 0.0462 * (f / 1e9f64).powf(0.7822);
-    let eps_im = sigma / (2.0 * std::f64::consts::PI * f * 8.854_187_812_8e-12);
+    let eps_im = concrete_eps_im(6.4896e9);
     let resolution_m = 299_792_458.0 / 499.2e6;
     let budget = Channel::for_scenario(&s.config).params().link_budget;
     let exponent = budget.los_path_loss.exponent;
@@ -457,6 +470,82 @@ fn the_levels_sum_the_direct_path_and_the_floor_bounce() {
             assert!((levels.fp_dbm - direct_dbm).abs() < 1e-9, "{levels:?}");
         }
     }
+}
+
+/// With the CIR on, the floor bounce adds to the direct path in amplitude and phase, as the two-ray
+/// model has it: relative to the direct path alone the received power is
+/// |1 + Γ_TM·(D/L)^(n/2)·e^(−j2π(L − D)/λ)|² (D direct, L image path, n the budget's exponent), so with
+/// Γ → −1 near grazing the first null falls where L − D ≈ λ, at d ≈ 2·h_a·h_t/λ = 21.6 m for antennas
+/// 0.5 m and 1.0 m high at 6.4896 GHz (the dips the Hanyang static logs show near there). Over
+/// 19.5–28 m the chip's RX level (under its gain control's compression) follows that curve, relative to
+/// 28 m, within 1.5 dB, and its lowest point is the curve's.
+#[test]
+fn the_cir_has_the_two_ray_nulls_of_a_floor_bounce() {
+    let s = scenario(&format!(
+        "{BASE}{}[channel]\npreset = \"dw1000\"\n[channel.cir]\nenvironment = \"open_outdoor\"\n",
+        person(-60.0, 0.0, false)
+    ));
+    let world = World::build(&s).unwrap();
+    let exponent = Channel::for_scenario(&s.config)
+        .params()
+        .link_budget
+        .los_path_loss
+        .exponent;
+    let f = 6.4896e9;
+    let (lambda, eps_im) = (299_792_458.0 / f, concrete_eps_im(f));
+    let (h_a, h_t) = (0.5, 1.0);
+    let two_ray_db = |d: f64| {
+        let direct = (d * d + (h_t - h_a) * (h_t - h_a)).sqrt();
+        let image = (d * d + (h_t + h_a) * (h_t + h_a)).sqrt();
+        let (g_re, g_im) = gamma_tm((h_a + h_t) / image, 5.24, eps_im);
+        let ratio = (direct / image).powf(exponent / 2.0);
+        let phase = -2.0 * std::f64::consts::PI * (image - direct) / lambda;
+        let (re, im) = (
+            1.0 + ratio * (g_re * phase.cos() - g_im * phase.sin()),
+            ratio * (g_re * phase.sin() + g_im * phase.cos()),
+        );
+        10.0 * (re * re + im * im).log10() - 10.0 * exponent * direct.log10()
+    };
+    let rx_db = |d: f64, stream: u64| {
+        let mut channel = Channel::for_scenario(&s.config);
+        let mut rng = stream_rng(5, 0, stream);
+        let mut devices = Devices::draw(channel.params(), 1, &mut rng);
+        let poses = LinkPoses::facing(Point3::new(0.0, 0.0, h_a), Point3::new(d, 0.0, h_t));
+        let mut rx: Vec<f64> = (0..40)
+            .filter_map(|k| {
+                let o = channel.exchange(&world, 0, &poses, 0.1 * k as f64, &mut devices, &mut rng);
+                o.levels.map(|l| l.rx_dbm)
+            })
+            .collect();
+        assert!(rx.len() >= 30, "{d} m: {} of 40 received", rx.len());
+        uwb_localize::math::median(&mut rx).unwrap()
+    };
+    let distances: Vec<f64> = (0..=34).map(|i| 19.5 + 0.25 * i as f64).collect();
+    let measured: Vec<f64> = (0..distances.len() as u64)
+        .map(|i| rx_db(distances[i as usize], i))
+        .collect();
+    let (sim_ref, model_ref) = (measured[distances.len() - 1], two_ray_db(28.0));
+    for (d, rx) in distances.iter().zip(&measured) {
+        let (sim, model) = (rx - sim_ref, two_ray_db(*d) - model_ref);
+        assert!(
+            (sim - model).abs() < 1.5,
+            "{d} m: {sim:.2} dB against the two-ray {model:.2} dB"
+        );
+    }
+    let lowest = |v: &dyn Fn(usize) -> f64| {
+        (0..distances.len())
+            .min_by(|&i, &j| v(i).total_cmp(&v(j)))
+            .map(|i| distances[i])
+            .unwrap()
+    };
+    let (sim_null, model_null) = (
+        lowest(&|i| measured[i]),
+        lowest(&|i| two_ray_db(distances[i])),
+    );
+    assert!(
+        (sim_null - model_null).abs() <= 0.5,
+        "null at {sim_null} m, two-ray {model_null} m"
+    );
 }
 
 /// What APS006 reads from RX − FP (under 6 dB likely LOS, over 10 dB likely NLOS), in a closed room
@@ -500,7 +589,7 @@ fn body_blocked_links_show_the_gap_aps006_reads_as_nlos() {
 
 /// With the CIR on, the chip's RX − FP gap tells the link classes apart as Decawave's APS006 reads
 /// it: LOS links under its 6 dB mark of likely LOS, body-blocked ones beyond it, more than 3 dB
-/// over LOS (office, seed 1, 30 s: medians per class; the body-blocked median, 9.4 dB, lies short of
+/// over LOS (office, seed 1, 30 s: medians per class; the body-blocked median, 9.3 dB, lies short of
 /// APS006's 10 dB mark of likely NLOS).
 #[test]
 fn the_cir_levels_gap_follows_aps006() {

@@ -17,6 +17,21 @@ const NU_MIN: f64 = -0.78;
 /// (their first and last legs diverge); they are not diffraction candidates, rad.
 const MAX_TOTAL_TURN_RAD: f64 = 0.95 * std::f64::consts::PI;
 
+/// The carrier phase a knife edge adds beyond the path's excess length, rad, for an edge `nu` ≥ 0
+/// into the line of sight (the shadow; 0 below it). The knife-edge field is
+/// F(ν) = (1 + j)/2 ∫_ν^∞ e^(−jπt²/2) dt = (1 + j)/2 · (g(ν) − j f(ν)) · e^(−jπν²/2), with f and g the
+/// Fresnel integrals' auxiliary functions, and e^(−jπν²/2) is the excess length λν²/4; what remains is
+/// π/4 + arg(g − jf): 0 at grazing, tending to −π/4 deep in the shadow. f and g by Abramowitz & Stegun
+/// 7.3.32–33 (error under 2·10⁻³).
+pub fn shadow_phase_rad(nu: f64) -> f64 {
+    if nu <= 0.0 {
+        return 0.0;
+    }
+    let f = (1.0 + 0.926 * nu) / (2.0 + 1.792 * nu + 3.104 * nu * nu);
+    let g = 1.0 / (2.0 + 4.142 * nu + 3.492 * nu * nu + 6.670 * nu * nu * nu);
+    std::f64::consts::FRAC_PI_4 + (-f).atan2(g)
+}
+
 /// Knife-edge loss J(ν), dB, relative to free space (ITU-R P.526-16 Eq. 31):
 /// 6.9 + 20 log10(√((ν − 0.1)² + 1) + ν − 0.1) for ν > −0.78, else 0.
 pub fn knife_edge_loss_db(nu: f64) -> f64 {
@@ -104,6 +119,11 @@ impl EquivalentEdge {
     pub fn loss_db(&self, wavelength_m: f64) -> f64 {
         knife_edge_loss_db(nu(self.h_m, self.d1_m, self.d2_m, wavelength_m))
     }
+
+    /// The carrier phase this edge adds at `wavelength_m` beyond the path's length, rad.
+    pub fn phase_rad(&self, wavelength_m: f64) -> f64 {
+        shadow_phase_rad(nu(self.h_m, self.d1_m, self.d2_m, wavelength_m))
+    }
 }
 
 #[cfg(test)]
@@ -152,6 +172,33 @@ mod tests {
         // Deep shadow: J → 13 + 20 log10 ν (P.526 §4.1's large-ν form).
         assert!((knife_edge_loss_db(10.0) - 33.0).abs() < 0.2);
         assert_eq!(knife_edge_loss_db(-1.0), 0.0);
+    }
+
+    /// The knife-edge field F(ν) = (1 + j)/2 · [(½ − C(ν)) − j(½ − S(ν))] from the Simpson integrals,
+    /// turned back by the excess path's own phase e^(−jπν²/2), has the phase `shadow_phase_rad` gives:
+    /// 0 at grazing, −π/4 deep in the shadow.
+    #[test]
+    fn the_shadow_phase_follows_the_fresnel_integrals() {
+        for i in 0..=40 {
+            let nu = 0.15 * i as f64;
+            let (c, s) = fresnel(nu);
+            let (a, b) = (0.5 - c, -(0.5 - s));
+            // (1 + j)/2 · (a + jb), then turned by +πν²/2.
+            let (re, im) = ((a - b) / 2.0, (a + b) / 2.0);
+            let turn = std::f64::consts::FRAC_PI_2 * nu * nu;
+            let (re, im) = (
+                re * turn.cos() - im * turn.sin(),
+                re * turn.sin() + im * turn.cos(),
+            );
+            let exact = im.atan2(re);
+            assert!(
+                (shadow_phase_rad(nu) - exact).abs() < 0.03,
+                "ν {nu}: {} against {exact} rad",
+                shadow_phase_rad(nu)
+            );
+        }
+        assert_eq!(shadow_phase_rad(0.0), 0.0);
+        assert!((shadow_phase_rad(50.0) + std::f64::consts::FRAC_PI_4).abs() < 0.01);
     }
 
     #[test]

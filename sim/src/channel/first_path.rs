@@ -31,6 +31,9 @@ struct Candidate {
     /// The creeping detour alone (deterministic), m.
     detour_m: f64,
     loss_db: f64,
+    /// The carrier phase the path adds beyond its electrical length (a reflection's, a diffracting
+    /// edge's), rad.
+    phase_rad: f64,
     /// Direction leaving the anchor, world frame.
     at_anchor: Vector3<f64>,
     /// Direction leaving the tag towards the path, world frame.
@@ -255,7 +258,7 @@ impl FirstPathSearch {
                     else {
                         return bound;
                     };
-                    let c = reflected(r, first, second);
+                    let c = reflected(r, first, second, cir.is_some());
                     let p = candidate_power(&c);
                     bound = keep_better(&mut best, c, p, &detected);
                     bound
@@ -298,7 +301,7 @@ impl FirstPathSearch {
                         path_effects(world, params, r.legs[0], a, &r.near_anchor, None),
                         path_effects(world, params, r.legs[1], &r.near_tag, tag, None),
                     ) {
-                        let c = reflected(r, first, second);
+                        let c = reflected(r, first, second, cir.is_some());
                         let p = candidate_power(&c);
                         arrivals.push(Arrival {
                             length_m: c.mean_arrival_m(),
@@ -339,6 +342,7 @@ impl FirstPathSearch {
                     body_m: 0.0,
                     detour_m: 0.0,
                     loss_db: 0.0,
+                    phase_rad: 0.0,
                     at_anchor: dir,
                     at_tag: -dir,
                     crossed: Vec::new(),
@@ -423,8 +427,10 @@ impl FirstPathSearch {
         let sampling = super::cir::sampling_phase(&mut draws);
         let at = |c: &Candidate| Accumulator::position(sampling, c.arrival_m() - direct_m);
         for (c, p) in specular {
-            // The carrier's phase over the path's electrical length.
-            let phase = -2.0 * std::f64::consts::PI * (c.arrival_m() / wavelength_m).fract();
+            // The carrier's phase over the path's electrical length, and what its reflection or
+            // edge adds.
+            let phase =
+                -std::f64::consts::TAU * (c.arrival_m() / wavelength_m).fract() + c.phase_rad;
             acc.add_path(at(c), *p, phase);
         }
         let direct_at = Accumulator::position(sampling, 0.0);
@@ -543,6 +549,7 @@ impl FirstPathSearch {
                     body_m: 0.0,
                     detour_m: 0.0,
                     loss_db: edge.loss_db(limits.wavelength_m),
+                    phase_rad: edge.phase_rad(limits.wavelength_m),
                     at_anchor: (path[1] - path[0]).normalize(),
                     at_tag: (path[n - 2] - path[n - 1]).normalize(),
                     crossed: Vec::new(),
@@ -670,6 +677,7 @@ impl FirstPathSearch {
             body_m: along.body_m,
             detour_m: along.detour_m,
             loss_db: along.loss_db,
+            phase_rad: 0.0,
             at_anchor: dir,
             at_tag: -dir,
             crossed: along.crossed,
@@ -677,8 +685,9 @@ impl FirstPathSearch {
     }
 }
 
-/// A reflection's candidate path from the effects along its two legs.
-fn reflected(r: &Reflection<'_>, first: Along, second: Along) -> Candidate {
+/// A reflection's candidate path from the effects along its two legs, with the phase the reflection
+/// adds where `phased` (the channel impulse response is on).
+fn reflected(r: &Reflection<'_>, first: Along, second: Along, phased: bool) -> Candidate {
     let mut along = first;
     along.add(second);
     Candidate {
@@ -688,6 +697,7 @@ fn reflected(r: &Reflection<'_>, first: Along, second: Along) -> Candidate {
         body_m: along.body_m,
         detour_m: along.detour_m,
         loss_db: along.loss_db + r.loss_db,
+        phase_rad: if phased { r.phase_rad() } else { 0.0 },
         at_anchor: r.at_anchor,
         at_tag: r.at_tag,
         crossed: along.crossed,

@@ -49,6 +49,39 @@ pub fn reflectivity(cos_i: f64, re: f64, im: f64, te_fraction: f64) -> f64 {
     f * te.norm_sqr() + (1.0 - f) * tm.norm_sqr()
 }
 
+/// The co-polar reflection coefficient of a wave travelling along `direction` onto a face of normal
+/// `normal`, sent and received by antennas polarised along `polarisation` (each projected onto its
+/// wave's front), given the face's (Γ_TE, Γ_TM): the reflected field Γ_TE(e·s)s + Γ_TM(e·p)p′
+/// projected on the receiving polarisation. s is normal to the plane of incidence; p = s × k and
+/// p′ = s × k′ are the TM reference directions of the incident and reflected waves, the convention of
+/// Eq. (31b) (their magnetic fields alike). Near grazing p′ ≈ p and both coefficients tend to −1, so
+/// the bounce cancels the direct wave (a ground bounce's two-ray nulls); head on, p′ = −p and either
+/// polarisation gives Γ_TE. Polarisation along the direction couples nothing: 0.
+pub fn co_polar(
+    direction: &Vector3<f64>,
+    normal: &Vector3<f64>,
+    polarisation: &Vector3<f64>,
+    (gamma_te, gamma_tm): (Complex<f64>, Complex<f64>),
+) -> Complex<f64> {
+    let k = direction.normalize();
+    let n = normal.normalize();
+    let reflected = k - n * (2.0 * k.dot(&n));
+    let front = |k: &Vector3<f64>| (polarisation - k * polarisation.dot(k)).try_normalize(1e-9);
+    let (Some(sent), Some(received)) = (front(&k), front(&reflected)) else {
+        return Complex::new(0.0, 0.0);
+    };
+    // Head on there is no plane of incidence: any s normal to k does, the sent field's own.
+    let s = k.cross(&n).try_normalize(1e-9).unwrap_or(sent);
+    let (p, p_reflected) = (s.cross(&k), s.cross(&reflected));
+    gamma_te * (sent.dot(&s) * received.dot(&s))
+        + gamma_tm * (sent.dot(&p) * received.dot(&p_reflected))
+}
+
+/// A perfect conductor's (Γ_TE, Γ_TM): −1 (the tangential field vanishes) and +1 (the normal field
+/// doubles).
+pub const CONDUCTOR: (Complex<f64>, Complex<f64>) =
+    (Complex::new(-1.0, 0.0), Complex::new(1.0, 0.0));
+
 /// The TE share of power of a wave travelling along `direction` with its E-field along
 /// `polarisation` (projected normal to the direction), meeting a face of normal `normal`. At normal
 /// incidence (no plane of incidence) or with the E-field along the direction, ½: TE and TM agree there.
@@ -181,6 +214,40 @@ mod tests {
         let c45 = 45f64.to_radians().cos();
         let chord = t / c45 * (n - 1.0);
         assert!((chord / slab_excess_m(t, c45, eps) - 1.21).abs() < 0.01);
+    }
+
+    /// Upright antennas: at grazing incidence a dielectric floor or wall reflects with Γ → −1 (cos θ → 0
+    /// in Eqs. 31a, b leaves −√(η − 1)/√(η − 1)), a conducting floor with +1 (the image of an upright
+    /// dipole stands upright) and a conducting wall with −1; head on a wall, (1 − n)/(1 + n).
+    #[test]
+    fn co_polar_coefficients_at_grazing_and_head_on() {
+        let z = Vector3::z();
+        let grazing_floor = Vector3::new(1.0, 0.0, -1e-4);
+        let grazing_wall = Vector3::new(1.0, 1e-4, 0.0);
+        for (d, normal) in [(grazing_floor, z), (grazing_wall, Vector3::y())] {
+            let g = co_polar(&d, &normal, &z, reflection(1e-4, 5.24, 0.55));
+            assert!((g - Complex::new(-1.0, 0.0)).norm() < 1e-3, "{d:?}: {g}");
+        }
+        let metal_floor = co_polar(&grazing_floor, &z, &z, CONDUCTOR);
+        assert!(
+            (metal_floor - Complex::new(1.0, 0.0)).norm() < 1e-6,
+            "{metal_floor}"
+        );
+        let metal_wall = co_polar(&grazing_wall, &Vector3::y(), &z, CONDUCTOR);
+        assert!(
+            (metal_wall - Complex::new(-1.0, 0.0)).norm() < 1e-6,
+            "{metal_wall}"
+        );
+        let n = 2.0;
+        for normal in [Vector3::x(), -Vector3::x()] {
+            let head_on = co_polar(&Vector3::x(), &normal, &z, reflection(1.0, 4.0, 0.0));
+            assert!((head_on - Complex::new((1.0 - n) / (1.0 + n), 0.0)).norm() < 1e-12);
+        }
+        // A wave travelling along the antennas' axis couples nothing.
+        assert_eq!(
+            co_polar(&z, &Vector3::x(), &z, CONDUCTOR),
+            Complex::new(0.0, 0.0)
+        );
     }
 
     #[test]

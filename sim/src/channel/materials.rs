@@ -8,6 +8,7 @@
 use serde::Deserialize;
 
 use super::fresnel;
+use nalgebra::Vector3;
 
 /// Name of the material the robot chassis is made of when the scenario does not say.
 pub const ROBOT_MATERIAL: &str = "metal";
@@ -230,6 +231,25 @@ impl Material {
             te_fraction,
         );
         -10.0 * r.max(1e-12).log10()
+    }
+
+    /// The carrier phase a reflection adds to a wave travelling along `direction` onto a face of
+    /// normal `normal`, between antennas polarised along `polarisation`, rad: the argument of the
+    /// co-polar coefficient ([`fresnel::co_polar`]; a perfect conductor's for metal). Near grazing it
+    /// is ≈ π for every dielectric.
+    pub fn reflection_phase_rad(
+        &self,
+        direction: &Vector3<f64>,
+        normal: &Vector3<f64>,
+        polarisation: &Vector3<f64>,
+    ) -> f64 {
+        let gammas = if self.opaque {
+            fresnel::CONDUCTOR
+        } else {
+            let cos = direction.normalize().dot(&normal.normalize()).abs();
+            fresnel::reflection(cos, self.permittivity, self.permittivity_imag)
+        };
+        fresnel::co_polar(direction, normal, polarisation, gammas).arg()
     }
 }
 

@@ -4,6 +4,7 @@
 
 use super::fresnel;
 use super::index_hasher::BuildIndexHasher;
+use super::materials::Material;
 use crate::world::{Blocker, Crossing, World};
 use nalgebra::{Point3, Vector3};
 use std::collections::HashMap;
@@ -24,8 +25,22 @@ pub(super) struct Reflection<'s> {
     pub near_tag: Point3<f64>,
     /// Crossings of the anchor-side and tag-side legs.
     pub legs: [&'s [Crossing]; 2],
-    /// Reflection loss of the face's material at normal incidence, dB.
+    /// Reflection loss of the face's material at this incidence and polarisation, dB.
     pub loss_db: f64,
+    /// The face's material and normal, for the phase the reflection adds.
+    material: &'s Material,
+    normal: Vector3<f64>,
+}
+
+impl Reflection<'_> {
+    /// The carrier phase the reflection adds, rad (only the channel impulse response needs it).
+    pub fn phase_rad(&self) -> f64 {
+        self.material.reflection_phase_rad(
+            &self.at_anchor,
+            &self.normal,
+            &fresnel::ANTENNA_POLARISATION,
+        )
+    }
 }
 
 /// Scratch space and caches of the reflection search; holds no physics of its own.
@@ -140,6 +155,8 @@ impl ReflectionSearch {
                 near_tag: near_t,
                 legs: [leg.as_slice(), other_leg.as_slice()],
                 loss_db,
+                material,
+                normal,
             });
         }
     }

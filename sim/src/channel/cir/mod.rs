@@ -3,7 +3,9 @@
 //!
 //! The accumulator holds complex taps every [`TAP_S`] (1.0016 ns). Into it go every geometric path the
 //! channel found (direct or through materials, around bodies and edges, reflected), each as the
-//! received pulse ([`pulse`], a Gaussian of the channel's bandwidth) at its delay with its power and carrier phase −2π·f_c·L/c; the diffuse
+//! received pulse ([`pulse`], a Gaussian of the channel's bandwidth) at its delay with its power and carrier phase
+//! −2π·f_c·L/c plus what its reflection (the co-polar Fresnel coefficient's argument) or diffracting
+//! edge adds, so paths closer than a pulse add as fields (a floor bounce's two-ray nulls); the diffuse
 //! tail of the world's environment class ([`environment`], IEEE 802.15.4a); and receiver noise.
 //! Amplitudes are in the chip's units: a path of power P (dBm) accumulated over N preamble symbols
 //! has Σ|h|² = N²·10^((P + A)/10) over its taps, A = 113.77 dB at 16 MHz PRF and 121.74 dB at 64 MHz,
