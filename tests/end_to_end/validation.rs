@@ -282,3 +282,28 @@ fn a_held_out_antenna_delay_offset_brings_the_simulated_walk_onto_the_real_one()
     let e = crate::uwbsim(&same).unwrap_err();
     assert!(e.contains("another case") && e.lines().count() == 1, "{e}");
 }
+
+/// The Hanyang static logs' RX level dips where the floor bounce cancels the direct path (the
+/// two-ray nulls) are in the simulated channel impulse response too: every measured dip has a
+/// simulated one at most two files (4 m) further out. (The logs' dips lie 7–12 % nearer than the
+/// two-ray formula puts them, the simulated ones on it; the simulation also dips at nulls of higher
+/// order the logs barely show, as the README says.)
+#[test]
+fn the_hanyang_ground_bounce_dips_are_simulated() {
+    let heights = uwb_sim::validate::ground_bounce::compare(&default_data_dir(), 3).unwrap();
+    assert_eq!(heights.len(), 3);
+    for h in &heights {
+        assert!(!h.measured.is_empty(), "{} m: no measured dip", h.height_m);
+        for m in &h.measured {
+            assert!(
+                h.simulated
+                    .iter()
+                    .any(|s| (m.distance_m..=m.distance_m + 4).contains(&s.distance_m)),
+                "{} m: measured dip at {} m, simulated {:?}",
+                h.height_m,
+                m.distance_m,
+                h.simulated
+            );
+        }
+    }
+}

@@ -86,6 +86,22 @@ pub(super) fn run(args: &ValidateArgs, out: &mut dyn Write) -> anyhow::Result<()
         hanyang::level_gaps(&data, args.seeds)?.markdown()
     )?;
     writeln!(out)?;
+    writeln!(
+        out,
+        "RX level dips of the same LOS files (a file's median RSSI(dBm) {:.0} dB or more under the median of the {} files on either side, and under its neighbours), against the simulated channel impulse response's over the site's open ground and the two-ray nulls of the floor bounce (tag at {:.1} m, channel 5)",
+        crate::validate::ground_bounce::DIP_DB,
+        crate::validate::ground_bounce::TREND_FILES,
+        hanyang::TAG_HEIGHT_M
+    )?;
+    writeln!(out)?;
+    write!(
+        out,
+        "{}",
+        crate::validate::ground_bounce::markdown(&crate::validate::ground_bounce::compare(
+            &data, args.seeds
+        )?)
+    )?;
+    writeln!(out)?;
     let k = crate::validate::kolakowski::compare(&data, args.seeds)?;
     writeln!(
         out,

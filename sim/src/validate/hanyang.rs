@@ -119,7 +119,7 @@ fn read_files(data_dir: &Path) -> Result<(Vec<File>, usize), DataError> {
 }
 
 /// The outdoor scenario, its channel the dw1000 preset with `channel`'s overrides.
-fn outdoor(channel: ChannelConfig) -> Result<Scenario, DataError> {
+pub(super) fn outdoor(channel: ChannelConfig) -> Result<Scenario, DataError> {
     let mut scenario =
         Scenario::from_text(OUTDOOR.to_string(), Path::new("hanyang-validation.toml"))
             .map_err(|e| DataError::Simulation(e.to_string()))?;
@@ -129,12 +129,12 @@ fn outdoor(channel: ChannelConfig) -> Result<Scenario, DataError> {
 
 /// Where an exchange is simulated: the anchor's height, the horizontal distance, and how many
 /// exchanges in a row.
-type Placement = (f64, u32, usize);
+pub(super) type Placement = (f64, u32, usize);
 
 /// Simulates `placements` in order over the outdoor floor for each of `seeds` device sets (random
 /// stream `stream`), an exchange every 0.1 s, and gives each outcome to `visit` with its seed and
 /// placement index.
-fn exchanges(
+pub(super) fn exchanges(
     scenario: &Scenario,
     seeds: u64,
     stream: u64,

@@ -2,11 +2,13 @@
 //!
 //! - [`hanyang`]: static LOS range error per distance band, DWM1001 outdoors 2–60 m (Hanyang University
 //!   ADIP-lab, Scientific Data 2025, doi:10.1038/s41597-025-05887-9, Apache-2.0).
+//! - [`ground_bounce`]: the RX level's two-ray dips there, measured and in the simulated CIR.
 //! - [`kolakowski`]: NLOS range excess in a furnished flat (Kolakowski's UWB CIR data set).
 //! - [`kolakowski_cir`]: the simulated CIR's features against the chip's accumulator dumps there.
 //! - [`dynamic`]: position errors of LS and the EKF on a simulated Hanyang walk against the real one.
 
 pub mod dynamic;
+pub mod ground_bounce;
 pub mod hanyang;
 pub mod kolakowski;
 pub mod kolakowski_cir;

@@ -1,0 +1,303 @@
+//! The RX-level dips of the Hanyang static LOS files against the simulated channel impulse
+//! response's. Over open ground the floor bounce arrives within the direct path's pulse and, reflected
+//! near grazing with Γ ≈ −1, cancels it where the two paths differ by whole wavelengths: the two-ray
+//! nulls, at d ≈ 2·h_a·h_t/(nλ) for antennas h_a and h_t high (Rappaport, *Wireless Communications*,
+//! §4.6). The chip's RX level drops there, and a deep enough null loses packets.
+//!
+//! A dip is a file whose median RX level lies at least [`DIP_DB`] under the median of the files
+//! within [`TREND_FILES`] of it on either side (a running median, which a dip two or three files wide
+//! does not move, and which follows the chip's compression of strong levels at short range), and no
+//! higher than either neighbour's. Measured and simulated levels are judged alike.
+
+use std::path::Path;
+
+use super::hanyang::{self, HEIGHTS_M, TAG_HEIGHT_M};
+use super::{DataError, read_columns};
+use crate::channel::cir::CirConfig;
+use crate::channel::twr::SPEED_OF_LIGHT;
+use crate::scenario::channel::ChannelConfig;
+
+/// How far under its running median a file's level must lie to count as a dip, dB.
+pub const DIP_DB: f64 = 3.0;
+/// Files on either side of a file that its running median spans.
+pub const TREND_FILES: usize = 4;
+/// Exchanges simulated per file and device set.
+const EXCHANGES_PER_FILE: usize = 40;
+/// Distances of the files, m: 2 to 60 every 2.
+const DISTANCES_M: std::ops::RangeInclusive<u32> = 1..=30;
+
+/// One dip of the RX level.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct Dip {
+    /// Horizontal distance, m.
+    pub distance_m: u32,
+    /// Median RX level under its running median, dB (negative).
+    pub depth_db: f64,
+    /// Share of the exchanges received there, relative to the height's median share.
+    pub received: f64,
+}
+
+/// The dips at one anchor height.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct HeightDips {
+    /// Anchor height, m.
+    pub height_m: f64,
+    /// In the logs.
+    pub measured: Vec<Dip>,
+    /// In the simulated channel impulse response.
+    pub simulated: Vec<Dip>,
+    /// Two-ray nulls 2·h_a·h_t/(nλ) the files can resolve ([`resolved_nulls`]), m, nearest first.
+    pub nulls_m: Vec<f64>,
+}
+
+/// Per file of one height: distance, median RX level (dBm) and share of exchanges received.
+type Levels = Vec<(u32, f64, f64)>;
+
+/// The dips of `levels` (ordered by distance), each share received relative to the median share.
+pub fn dips(levels: &[(u32, f64, f64)]) -> Vec<Dip> {
+    let median = |v: &mut Vec<f64>| uwb_localize::math::median(v).unwrap_or(f64::NAN);
+    let typical = median(&mut levels.iter().map(|l| l.2).collect());
+    let residual: Vec<f64> = (0..levels.len())
+        .map(|i| {
+            let span = i.saturating_sub(TREND_FILES)..(i + TREND_FILES + 1).min(levels.len());
+            levels[i].1 - median(&mut levels[span].iter().map(|l| l.1).collect())
+        })
+        .collect();
+    (0..levels.len())
+        .filter(|&i| {
+            residual[i] <= -DIP_DB
+                && [i.wrapping_sub(1), i + 1]
+                    .iter()
+                    .filter_map(|&j| residual.get(j))
+                    .all(|&r| residual[i] <= r)
+        })
+        .map(|i| Dip {
+            distance_m: levels[i].0,
+            depth_db: residual[i],
+            received: levels[i].2 / typical,
+        })
+        .collect()
+}
+
+/// Per height, the measured files' median `RSSI(dBm)` and share of transmissions that gave a range
+/// (`Transmission #` counts them).
+fn measured(data_dir: &Path) -> Result<Vec<Levels>, DataError> {
+    let root = data_dir.join("hanyang-outdoor-uwb/Static_measurements/LOS");
+    HEIGHTS_M
+        .iter()
+        .map(|h| {
+            DISTANCES_M
+                .map(|k| {
+                    let d = 2 * k;
+                    let file = root.join(format!("height_{:.1}cm/{d}m.csv", h * 100.0));
+                    let (rows, _) = read_columns(&file, &["RSSI(dBm)", "Transmission #"])?;
+                    let (Some(first), Some(last)) = (rows.first(), rows.last()) else {
+                        return Err(DataError::Format {
+                            file,
+                            line: 2,
+                            reason: "no rows with RSSI(dBm) and Transmission #".into(),
+                        });
+                    };
+                    let sent = last[1] - first[1] + 1.0;
+                    if !(sent >= rows.len() as f64) {
+                        return Err(DataError::Format {
+                            file,
+                            line: 2,
+                            reason: format!(
+                                "Transmission # runs {} to {} over {} rows",
+                                first[1],
+                                last[1],
+                                rows.len()
+                            ),
+                        });
+                    }
+                    let mut rx: Vec<f64> = rows.iter().map(|r| r[0]).collect();
+                    let level = uwb_localize::math::median(&mut rx).unwrap_or(f64::NAN);
+                    Ok((d, level, rows.len() as f64 / sent))
+                })
+                .collect()
+        })
+        .collect()
+}
+
+/// Per height, the simulated files' median RX level (from the CIR over the site's open ground) and
+/// share of exchanges received: `seeds` device sets, [`EXCHANGES_PER_FILE`] exchanges each.
+fn simulated(seeds: u64) -> Result<Vec<Levels>, DataError> {
+    let channel = ChannelConfig {
+        cir: Some(CirConfig {
+            environment: hanyang::SITE_ENVIRONMENT,
+            ..Default::default()
+        }),
+        ..ChannelConfig::default()
+    };
+    let scenario = hanyang::outdoor(channel)?;
+    let placements: Vec<hanyang::Placement> = HEIGHTS_M
+        .iter()
+        .flat_map(|&h| DISTANCES_M.map(move |k| (h, 2 * k, EXCHANGES_PER_FILE)))
+        .collect();
+    let mut levels = vec![Vec::new(); placements.len()];
+    hanyang::exchanges(&scenario, seeds, 2, &placements, &mut |_, k, o| {
+        levels[k].extend(o.levels.map(|l| l.rx_dbm));
+    })?;
+    let attempted = (seeds as usize * EXCHANGES_PER_FILE) as f64;
+    Ok(levels
+        .chunks_mut(DISTANCES_M.count())
+        .map(|height| {
+            height
+                .iter_mut()
+                .zip(DISTANCES_M)
+                .map(|(rx, k)| {
+                    let received = rx.len() as f64 / attempted;
+                    let level = uwb_localize::math::median(rx).unwrap_or(f64::NAN);
+                    (2 * k, level, received)
+                })
+                .collect()
+        })
+        .collect())
+}
+
+/// The two-ray nulls 2·h·h_t/(nλ) of an anchor `h` high within the files' distances that the files'
+/// 2 m grid can tell apart (at least two files from the next null out), m, nearest first.
+pub fn resolved_nulls(h: f64, wavelength_m: f64) -> Vec<f64> {
+    let (first, last) = (2.0, 2.0 * DISTANCES_M.count() as f64);
+    let null = |n: u32| 2.0 * h * TAG_HEIGHT_M / (f64::from(n) * wavelength_m);
+    let mut nulls: Vec<f64> = (1..)
+        .take_while(|&n| null(n) >= first && (n == 1 || null(n - 1) - null(n) >= 4.0))
+        .map(null)
+        .filter(|&d| d <= last)
+        .collect();
+    nulls.reverse();
+    nulls
+}
+
+/// The dips of the Hanyang static LOS files under `data_dir` and of `seeds` simulated device sets, per
+/// anchor height, with the two-ray nulls. A simulated file where nothing was received has no level:
+/// it is a dip of its own, and the trend is taken over the others.
+pub fn compare(data_dir: &Path, seeds: u64) -> Result<Vec<HeightDips>, DataError> {
+    let wavelength_m = SPEED_OF_LIGHT / ChannelConfig::default().centre_frequency_hz();
+    let measured = measured(data_dir)?;
+    let simulated = simulated(seeds)?;
+    Ok(HEIGHTS_M
+        .iter()
+        .zip(measured.iter().zip(&simulated))
+        .map(|(&h, (m, s))| {
+            let received: Vec<(u32, f64, f64)> =
+                s.iter().copied().filter(|l| l.1.is_finite()).collect();
+            let mut simulated = dips(&received);
+            // A file with nothing received is a dip too deep to read a level from.
+            simulated.extend(s.iter().filter(|l| !l.1.is_finite()).map(|l| Dip {
+                distance_m: l.0,
+                depth_db: f64::NEG_INFINITY,
+                received: 0.0,
+            }));
+            simulated.sort_by_key(|d| d.distance_m);
+            let nulls_m = resolved_nulls(h, wavelength_m);
+            HeightDips {
+                height_m: h,
+                measured: dips(m),
+                simulated,
+                nulls_m,
+            }
+        })
+        .collect())
+}
+
+/// The dips as a Markdown table.
+pub fn markdown(heights: &[HeightDips]) -> String {
+    let list = |dips: &[Dip]| {
+        if dips.is_empty() {
+            return "none".to_string();
+        }
+        let mut parts: Vec<String> = Vec::new();
+        let mut i = 0;
+        while i < dips.len() {
+            let d = dips[i];
+            if d.depth_db.is_finite() {
+                parts.push(format!(
+                    "{} m ({:+.1} dB, {:.0} % received)",
+                    d.distance_m,
+                    d.depth_db,
+                    100.0 * d.received
+                ));
+                i += 1;
+                continue;
+            }
+            // Files next to each other with nothing received, as one.
+            let mut j = i;
+            while j + 1 < dips.len()
+                && !dips[j + 1].depth_db.is_finite()
+                && dips[j + 1].distance_m == dips[j].distance_m + 2
+            {
+                j += 1;
+            }
+            parts.push(if j > i {
+                format!(
+                    "{}–{} m (nothing received)",
+                    d.distance_m, dips[j].distance_m
+                )
+            } else {
+                format!("{} m (nothing received)", d.distance_m)
+            });
+            i = j + 1;
+        }
+        parts.join(", ")
+    };
+    let mut s = String::from(
+        "| anchor height | measured dips | simulated dips (CIR) | two-ray nulls 2·h_a·h_t/(nλ) |\n|---|---|---|---|\n",
+    );
+    for h in heights {
+        let nulls: Vec<String> = h.nulls_m.iter().map(|d| format!("{d:.1} m")).collect();
+        s += &format!(
+            "| {:.1} m | {} | {} | {} |\n",
+            h.height_m,
+            list(&h.measured),
+            list(&h.simulated),
+            nulls.join(", ")
+        );
+    }
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A level falling as −20 log10 d with one file 5 dB down and one 2 dB down: the first is a dip,
+    /// the second is not; shares received are relative to the median share.
+    #[test]
+    fn a_dip_is_a_file_well_under_its_running_median() {
+        let levels: Vec<(u32, f64, f64)> = (1..=30)
+            .map(|k| {
+                let d = 2 * k;
+                let dip = match d {
+                    20 => -5.0,
+                    40 => -2.0,
+                    _ => 0.0,
+                };
+                let received = if d == 20 { 0.4 } else { 0.8 };
+                (d, -60.0 - 20.0 * f64::from(d).log10() + dip, received)
+            })
+            .collect();
+        let found = dips(&levels);
+        assert_eq!(found.len(), 1, "{found:?}");
+        assert_eq!(found[0].distance_m, 20);
+        // With the dipped file the lowest of the nine, their median is the next file out's level:
+        // −5 + 20 log10(22/20) = −4.172 dB.
+        assert!(
+            (found[0].depth_db - (-5.0 + 20.0 * 1.1f64.log10())).abs() < 1e-9,
+            "{found:?}"
+        );
+        assert!((found[0].received - 0.5).abs() < 1e-12);
+    }
+
+    /// λ = c / 6.4896 GHz = 46.196 mm: for an anchor at 0.5 m under a tag at 1.0 m the nulls fall at
+    /// 1/(nλ) = 21.65, 10.82, 7.21 m, …; the grid of 2 m files resolves the first two (7.21 m lies
+    /// within 4 m of 10.82 m).
+    #[test]
+    fn the_resolved_nulls_are_the_two_ray_formulas() {
+        let lambda = 299_792_458.0 / 6.4896e9;
+        let nulls = resolved_nulls(0.5, lambda);
+        assert_eq!(nulls.len(), 2, "{nulls:?}");
+        assert!((nulls[0] - 10.824).abs() < 0.01 && (nulls[1] - 21.647).abs() < 0.01);
+    }
+}
