@@ -23,8 +23,13 @@ pub const DIP_DB: f64 = 3.0;
 pub const TREND_FILES: usize = 4;
 /// Exchanges simulated per file and device set.
 const EXCHANGES_PER_FILE: usize = 40;
-/// Distances of the files, m: 2 to 60 every 2.
-const DISTANCES_M: std::ops::RangeInclusive<u32> = 1..=30;
+/// Files per anchor height.
+const FILES: usize = 30;
+
+/// The files' distances, m: 2 to 60 every 2.
+fn distances_m() -> impl Iterator<Item = u32> {
+    (2..=60).step_by(2)
+}
 
 /// One dip of the RX level.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
@@ -86,9 +91,8 @@ fn measured(data_dir: &Path) -> Result<Vec<Levels>, DataError> {
     HEIGHTS_M
         .iter()
         .map(|h| {
-            DISTANCES_M
-                .map(|k| {
-                    let d = 2 * k;
+            distances_m()
+                .map(|d| {
                     let file = root.join(format!("height_{:.1}cm/{d}m.csv", h * 100.0));
                     let (rows, _) = read_columns(&file, &["RSSI(dBm)", "Transmission #"])?;
                     let (Some(first), Some(last)) = (rows.first(), rows.last()) else {
@@ -133,7 +137,7 @@ fn simulated(seeds: u64) -> Result<Vec<Levels>, DataError> {
     let scenario = hanyang::outdoor(channel)?;
     let placements: Vec<hanyang::Placement> = HEIGHTS_M
         .iter()
-        .flat_map(|&h| DISTANCES_M.map(move |k| (h, 2 * k, EXCHANGES_PER_FILE)))
+        .flat_map(|&h| distances_m().map(move |d| (h, d, EXCHANGES_PER_FILE)))
         .collect();
     let mut levels = vec![Vec::new(); placements.len()];
     hanyang::exchanges(&scenario, seeds, 2, &placements, &mut |_, k, o| {
@@ -141,15 +145,15 @@ fn simulated(seeds: u64) -> Result<Vec<Levels>, DataError> {
     })?;
     let attempted = (seeds as usize * EXCHANGES_PER_FILE) as f64;
     Ok(levels
-        .chunks_mut(DISTANCES_M.count())
+        .chunks_mut(FILES)
         .map(|height| {
             height
                 .iter_mut()
-                .zip(DISTANCES_M)
-                .map(|(rx, k)| {
+                .zip(distances_m())
+                .map(|(rx, d)| {
                     let received = rx.len() as f64 / attempted;
                     let level = uwb_localize::math::median(rx).unwrap_or(f64::NAN);
-                    (2 * k, level, received)
+                    (d, level, received)
                 })
                 .collect()
         })
@@ -159,7 +163,7 @@ fn simulated(seeds: u64) -> Result<Vec<Levels>, DataError> {
 /// The two-ray nulls 2·h·h_t/(nλ) of an anchor `h` high within the files' distances that the files'
 /// 2 m grid can tell apart (at least two files from the next null out), m, nearest first.
 pub fn resolved_nulls(h: f64, wavelength_m: f64) -> Vec<f64> {
-    let (first, last) = (2.0, 2.0 * DISTANCES_M.count() as f64);
+    let (first, last) = (2.0, 2.0 * FILES as f64);
     let null = |n: u32| 2.0 * h * TAG_HEIGHT_M / (f64::from(n) * wavelength_m);
     let mut nulls: Vec<f64> = (1..)
         .take_while(|&n| null(n) >= first && (n == 1 || null(n - 1) - null(n) >= 4.0))
