@@ -521,11 +521,11 @@ fn the_cir_has_the_two_ray_nulls_of_a_floor_bounce() {
         uwb_localize::math::median(&mut rx).unwrap()
     };
     let distances: Vec<f64> = (0..=34).map(|i| 19.5 + 0.25 * i as f64).collect();
-    let measured: Vec<f64> = (0..distances.len() as u64)
+    let simulated: Vec<f64> = (0..distances.len() as u64)
         .map(|i| rx_db(distances[i as usize], i))
         .collect();
-    let (sim_ref, model_ref) = (measured[distances.len() - 1], two_ray_db(28.0));
-    for (d, rx) in distances.iter().zip(&measured) {
+    let (sim_ref, model_ref) = (simulated[distances.len() - 1], two_ray_db(28.0));
+    for (d, rx) in distances.iter().zip(&simulated) {
         let (sim, model) = (rx - sim_ref, two_ray_db(*d) - model_ref);
         assert!(
             (sim - model).abs() < 1.5,
@@ -539,7 +539,7 @@ fn the_cir_has_the_two_ray_nulls_of_a_floor_bounce() {
             .unwrap()
     };
     let (sim_null, model_null) = (
-        lowest(&|i| measured[i]),
+        lowest(&|i| simulated[i]),
         lowest(&|i| two_ray_db(distances[i])),
     );
     assert!(

@@ -287,10 +287,10 @@ fn a_held_out_antenna_delay_offset_brings_the_simulated_walk_onto_the_real_one()
 /// two-ray nulls) are in the simulated channel impulse response too: every measured dip has a
 /// simulated one at most two files (4 m) further out. (The logs' dips lie 7–12 % nearer than the
 /// two-ray formula puts them, the simulated ones on it; the simulation also dips at nulls of higher
-/// order the logs barely show, as the README says.)
+/// order the logs barely show.) 20 device sets, as `uwbsim validate` simulates.
 #[test]
 fn the_hanyang_ground_bounce_dips_are_simulated() {
-    let heights = uwb_sim::validate::ground_bounce::compare(&default_data_dir(), 3).unwrap();
+    let heights = uwb_sim::validate::ground_bounce::compare(&default_data_dir(), 20).unwrap();
     assert_eq!(heights.len(), 3);
     for h in &heights {
         assert!(!h.measured.is_empty(), "{} m: no measured dip", h.height_m);

@@ -18,7 +18,7 @@ const NU_MIN: f64 = -0.78;
 const MAX_TOTAL_TURN_RAD: f64 = 0.95 * std::f64::consts::PI;
 
 /// The carrier phase a knife edge adds beyond the path's excess length, rad, for an edge `nu` ≥ 0
-/// into the line of sight (the shadow; 0 below it). The knife-edge field is
+/// into the line of sight (the shadow, where every diffracted path lies; 0 for an edge below it). The knife-edge field is
 /// F(ν) = (1 + j)/2 ∫_ν^∞ e^(−jπt²/2) dt = (1 + j)/2 · (g(ν) − j f(ν)) · e^(−jπν²/2), with f and g the
 /// Fresnel integrals' auxiliary functions, and e^(−jπν²/2) is the excess length λν²/4; what remains is
 /// π/4 + arg(g − jf): 0 at grazing, tending to −π/4 deep in the shadow. f and g by Abramowitz & Stegun
@@ -120,7 +120,8 @@ impl EquivalentEdge {
         knife_edge_loss_db(nu(self.h_m, self.d1_m, self.d2_m, wavelength_m))
     }
 
-    /// The carrier phase this edge adds at `wavelength_m` beyond the path's length, rad.
+    /// The carrier phase this edge adds at `wavelength_m` beyond the path's length, rad: exact for a
+    /// single edge, Bullington's approximation where the path bends at several.
     pub fn phase_rad(&self, wavelength_m: f64) -> f64 {
         shadow_phase_rad(nu(self.h_m, self.d1_m, self.d2_m, wavelength_m))
     }

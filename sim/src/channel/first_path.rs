@@ -549,7 +549,11 @@ impl FirstPathSearch {
                     body_m: 0.0,
                     detour_m: 0.0,
                     loss_db: edge.loss_db(limits.wavelength_m),
-                    phase_rad: edge.phase_rad(limits.wavelength_m),
+                    phase_rad: if params.cir.is_some() {
+                        edge.phase_rad(limits.wavelength_m)
+                    } else {
+                        0.0
+                    },
                     at_anchor: (path[1] - path[0]).normalize(),
                     at_tag: (path[n - 2] - path[n - 1]).normalize(),
                     crossed: Vec::new(),

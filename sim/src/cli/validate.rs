@@ -88,7 +88,7 @@ pub(super) fn run(args: &ValidateArgs, out: &mut dyn Write) -> anyhow::Result<()
     writeln!(out)?;
     writeln!(
         out,
-        "RX level dips of the same LOS files (a file's median RSSI(dBm) {:.0} dB or more under the median of the {} files on either side, and under its neighbours), against the simulated channel impulse response's over the site's open ground and the two-ray nulls of the floor bounce (tag at {:.1} m, channel 5)",
+        "RX level dips of the same LOS files (a file's median RSSI(dBm) {:.0} dB or more under the median of the {} files on either side, and under its neighbours), against the simulated channel impulse response's over the site's open ground (share of its exchanges received) and the two-ray nulls of the floor bounce (tag at {:.1} m)",
         crate::validate::ground_bounce::DIP_DB,
         crate::validate::ground_bounce::TREND_FILES,
         hanyang::TAG_HEIGHT_M

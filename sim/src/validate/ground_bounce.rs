@@ -7,12 +7,14 @@
 //! A dip is a file whose median RX level lies at least [`DIP_DB`] under the median of the files
 //! within [`TREND_FILES`] of it on either side (a running median, which a dip two or three files wide
 //! does not move, and which follows the chip's compression of strong levels at short range), and no
-//! higher than either neighbour's. Measured and simulated levels are judged alike.
+//! higher than either neighbour's. A simulated file where nothing was received is a dip of its own,
+//! lower than any level: it stays out of the running medians, and the files beside it are not dips.
+//! Measured and simulated levels are judged alike.
 
 use std::path::Path;
 
-use super::hanyang::{self, HEIGHTS_M, TAG_HEIGHT_M};
-use super::{DataError, read_columns};
+use super::hanyang::{self, FILE_STEP_M, HEIGHTS_M, TAG_HEIGHT_M, distances_m};
+use super::{DataError, read_column};
 use crate::channel::cir::CirConfig;
 use crate::channel::twr::SPEED_OF_LIGHT;
 use crate::scenario::channel::ChannelConfig;
@@ -23,23 +25,18 @@ pub const DIP_DB: f64 = 3.0;
 pub const TREND_FILES: usize = 4;
 /// Exchanges simulated per file and device set.
 const EXCHANGES_PER_FILE: usize = 40;
-/// Files per anchor height.
-const FILES: usize = 30;
-
-/// The files' distances, m: 2 to 60 every 2.
-fn distances_m() -> impl Iterator<Item = u32> {
-    (2..=60).step_by(2)
-}
+/// How many files apart two nulls must lie for the files to tell them apart.
+const RESOLVED_FILES: u32 = 2;
 
 /// One dip of the RX level.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct Dip {
     /// Horizontal distance, m.
     pub distance_m: u32,
-    /// Median RX level under its running median, dB (negative).
+    /// Median RX level under its running median, dB (negative); −∞ where nothing was received.
     pub depth_db: f64,
-    /// Share of the exchanges received there, relative to the height's median share.
-    pub received: f64,
+    /// Share of the simulated exchanges received there (the logs hold received ranges only).
+    pub received_share: Option<f64>,
 }
 
 /// The dips at one anchor height.
@@ -55,17 +52,26 @@ pub struct HeightDips {
     pub nulls_m: Vec<f64>,
 }
 
-/// Per file of one height: distance, median RX level (dBm) and share of exchanges received.
-type Levels = Vec<(u32, f64, f64)>;
+/// Per file of one height, by distance: distance (m), median RX level (dBm; NaN where nothing was
+/// received), and the share of exchanges received where known.
+pub type Levels = Vec<(u32, f64, Option<f64>)>;
 
-/// The dips of `levels` (ordered by distance), each share received relative to the median share.
-pub fn dips(levels: &[(u32, f64, f64)]) -> Vec<Dip> {
+/// The dips of `levels` (ordered by distance).
+pub fn dips(levels: &Levels) -> Vec<Dip> {
     let median = |v: &mut Vec<f64>| uwb_localize::math::median(v).unwrap_or(f64::NAN);
-    let typical = median(&mut levels.iter().map(|l| l.2).collect());
+    // A file with nothing received is lower than any level.
+    let level = |i: usize| {
+        let l = levels[i].1;
+        if l.is_finite() { l } else { f64::NEG_INFINITY }
+    };
     let residual: Vec<f64> = (0..levels.len())
         .map(|i| {
+            if !level(i).is_finite() {
+                return f64::NEG_INFINITY;
+            }
             let span = i.saturating_sub(TREND_FILES)..(i + TREND_FILES + 1).min(levels.len());
-            levels[i].1 - median(&mut levels[span].iter().map(|l| l.1).collect())
+            let mut trend: Vec<f64> = span.map(level).filter(|l| l.is_finite()).collect();
+            level(i) - median(&mut trend)
         })
         .collect();
     (0..levels.len())
@@ -79,13 +85,12 @@ pub fn dips(levels: &[(u32, f64, f64)]) -> Vec<Dip> {
         .map(|i| Dip {
             distance_m: levels[i].0,
             depth_db: residual[i],
-            received: levels[i].2 / typical,
+            received_share: levels[i].2,
         })
         .collect()
 }
 
-/// Per height, the measured files' median `RSSI(dBm)` and share of transmissions that gave a range
-/// (`Transmission #` counts them).
+/// Per height, the measured files' median `RSSI(dBm)`.
 fn measured(data_dir: &Path) -> Result<Vec<Levels>, DataError> {
     let root = data_dir.join("hanyang-outdoor-uwb/Static_measurements/LOS");
     HEIGHTS_M
@@ -94,46 +99,23 @@ fn measured(data_dir: &Path) -> Result<Vec<Levels>, DataError> {
             distances_m()
                 .map(|d| {
                     let file = root.join(format!("height_{:.1}cm/{d}m.csv", h * 100.0));
-                    let (rows, _) = read_columns(&file, &["RSSI(dBm)", "Transmission #"])?;
-                    let (Some(first), Some(last)) = (rows.first(), rows.last()) else {
-                        return Err(DataError::Format {
+                    let (mut rx, _) = read_column(&file, "RSSI(dBm)")?;
+                    let level =
+                        uwb_localize::math::median(&mut rx).ok_or_else(|| DataError::Format {
                             file,
                             line: 2,
-                            reason: "no rows with RSSI(dBm) and Transmission #".into(),
-                        });
-                    };
-                    let sent = last[1] - first[1] + 1.0;
-                    if !(sent >= rows.len() as f64) {
-                        return Err(DataError::Format {
-                            file,
-                            line: 2,
-                            reason: format!(
-                                "Transmission # runs {} to {} over {} rows",
-                                first[1],
-                                last[1],
-                                rows.len()
-                            ),
-                        });
-                    }
-                    let mut rx: Vec<f64> = rows.iter().map(|r| r[0]).collect();
-                    let level = uwb_localize::math::median(&mut rx).unwrap_or(f64::NAN);
-                    Ok((d, level, rows.len() as f64 / sent))
+                            reason: "no usable RSSI(dBm) values".into(),
+                        })?;
+                    Ok((d, level, None))
                 })
                 .collect()
         })
         .collect()
 }
 
-/// Per height, the simulated files' median RX level (from the CIR over the site's open ground) and
-/// share of exchanges received: `seeds` device sets, [`EXCHANGES_PER_FILE`] exchanges each.
-fn simulated(seeds: u64) -> Result<Vec<Levels>, DataError> {
-    let channel = ChannelConfig {
-        cir: Some(CirConfig {
-            environment: hanyang::SITE_ENVIRONMENT,
-            ..Default::default()
-        }),
-        ..ChannelConfig::default()
-    };
+/// Per height, the simulated files' median RX level and share of exchanges received, over the
+/// site's open ground with `channel`: `seeds` device sets, [`EXCHANGES_PER_FILE`] exchanges each.
+fn simulated(channel: ChannelConfig, seeds: u64) -> Result<Vec<Levels>, DataError> {
     let scenario = hanyang::outdoor(channel)?;
     let placements: Vec<hanyang::Placement> = HEIGHTS_M
         .iter()
@@ -145,7 +127,7 @@ fn simulated(seeds: u64) -> Result<Vec<Levels>, DataError> {
     })?;
     let attempted = (seeds as usize * EXCHANGES_PER_FILE) as f64;
     Ok(levels
-        .chunks_mut(FILES)
+        .chunks_mut(distances_m().count())
         .map(|height| {
             height
                 .iter_mut()
@@ -153,20 +135,24 @@ fn simulated(seeds: u64) -> Result<Vec<Levels>, DataError> {
                 .map(|(rx, d)| {
                     let received = rx.len() as f64 / attempted;
                     let level = uwb_localize::math::median(rx).unwrap_or(f64::NAN);
-                    (d, level, received)
+                    (d, level, Some(received))
                 })
                 .collect()
         })
         .collect())
 }
 
-/// The two-ray nulls 2·h·h_t/(nλ) of an anchor `h` high within the files' distances that the files'
-/// 2 m grid can tell apart (at least two files from the next null out), m, nearest first.
+/// The two-ray nulls 2·h·h_t/(nλ) of an anchor `h` high within the files' distances that the files
+/// can tell apart (at least [`RESOLVED_FILES`] files from the next null out), m, nearest first.
 pub fn resolved_nulls(h: f64, wavelength_m: f64) -> Vec<f64> {
-    let (first, last) = (2.0, 2.0 * FILES as f64);
+    let (first, last) = (
+        f64::from(distances_m().min().unwrap_or(0)),
+        f64::from(distances_m().max().unwrap_or(0)),
+    );
+    let apart = f64::from(RESOLVED_FILES * FILE_STEP_M);
     let null = |n: u32| 2.0 * h * TAG_HEIGHT_M / (f64::from(n) * wavelength_m);
     let mut nulls: Vec<f64> = (1..)
-        .take_while(|&n| null(n) >= first && (n == 1 || null(n - 1) - null(n) >= 4.0))
+        .take_while(|&n| null(n) >= first && (n == 1 || null(n - 1) - null(n) >= apart))
         .map(null)
         .filter(|&d| d <= last)
         .collect();
@@ -174,85 +160,84 @@ pub fn resolved_nulls(h: f64, wavelength_m: f64) -> Vec<f64> {
     nulls
 }
 
-/// The dips of the Hanyang static LOS files under `data_dir` and of `seeds` simulated device sets, per
-/// anchor height, with the two-ray nulls. A simulated file where nothing was received has no level:
-/// it is a dip of its own, and the trend is taken over the others.
+/// The dips of the Hanyang static LOS files under `data_dir` and of `seeds` simulated device sets
+/// (the CIR on, over the site's open ground), per anchor height, with the two-ray nulls at the
+/// simulated channel's wavelength.
 pub fn compare(data_dir: &Path, seeds: u64) -> Result<Vec<HeightDips>, DataError> {
-    let wavelength_m = SPEED_OF_LIGHT / ChannelConfig::default().centre_frequency_hz();
+    let channel = ChannelConfig {
+        cir: Some(CirConfig {
+            environment: hanyang::SITE_ENVIRONMENT,
+            ..Default::default()
+        }),
+        ..ChannelConfig::default()
+    };
+    let wavelength_m = SPEED_OF_LIGHT / channel.centre_frequency_hz();
     let measured = measured(data_dir)?;
-    let simulated = simulated(seeds)?;
+    let simulated = simulated(channel, seeds)?;
     Ok(HEIGHTS_M
         .iter()
         .zip(measured.iter().zip(&simulated))
-        .map(|(&h, (m, s))| {
-            let received: Vec<(u32, f64, f64)> =
-                s.iter().copied().filter(|l| l.1.is_finite()).collect();
-            let mut simulated = dips(&received);
-            // A file with nothing received is a dip too deep to read a level from.
-            simulated.extend(s.iter().filter(|l| !l.1.is_finite()).map(|l| Dip {
-                distance_m: l.0,
-                depth_db: f64::NEG_INFINITY,
-                received: 0.0,
-            }));
-            simulated.sort_by_key(|d| d.distance_m);
-            let nulls_m = resolved_nulls(h, wavelength_m);
-            HeightDips {
-                height_m: h,
-                measured: dips(m),
-                simulated,
-                nulls_m,
-            }
+        .map(|(&h, (m, s))| HeightDips {
+            height_m: h,
+            measured: dips(m),
+            simulated: dips(s),
+            nulls_m: resolved_nulls(h, wavelength_m),
         })
         .collect())
 }
 
-/// The dips as a Markdown table.
-pub fn markdown(heights: &[HeightDips]) -> String {
-    let list = |dips: &[Dip]| {
-        if dips.is_empty() {
-            return "none".to_string();
-        }
-        let mut parts: Vec<String> = Vec::new();
-        let mut i = 0;
-        while i < dips.len() {
-            let d = dips[i];
-            if d.depth_db.is_finite() {
-                parts.push(format!(
+/// `dips` as a list: each dip's distance, depth and share received, files next to each other with
+/// nothing received as one.
+fn list(dips: &[Dip]) -> String {
+    if dips.is_empty() {
+        return "none".to_string();
+    }
+    let mut parts: Vec<String> = Vec::new();
+    let mut i = 0;
+    while i < dips.len() {
+        let d = dips[i];
+        if d.depth_db.is_finite() {
+            parts.push(match d.received_share {
+                Some(share) => format!(
                     "{} m ({:+.1} dB, {:.0} % received)",
                     d.distance_m,
                     d.depth_db,
-                    100.0 * d.received
-                ));
-                i += 1;
-                continue;
-            }
-            // Files next to each other with nothing received, as one.
-            let mut j = i;
-            while j + 1 < dips.len()
-                && !dips[j + 1].depth_db.is_finite()
-                && dips[j + 1].distance_m == dips[j].distance_m + 2
-            {
-                j += 1;
-            }
-            parts.push(if j > i {
-                format!(
-                    "{}–{} m (nothing received)",
-                    d.distance_m, dips[j].distance_m
-                )
-            } else {
-                format!("{} m (nothing received)", d.distance_m)
+                    100.0 * share
+                ),
+                None => format!("{} m ({:+.1} dB)", d.distance_m, d.depth_db),
             });
-            i = j + 1;
+            i += 1;
+            continue;
         }
-        parts.join(", ")
-    };
+        let mut j = i;
+        while j + 1 < dips.len()
+            && !dips[j + 1].depth_db.is_finite()
+            && dips[j + 1].distance_m == dips[j].distance_m + FILE_STEP_M
+        {
+            j += 1;
+        }
+        parts.push(if j > i {
+            format!(
+                "{}–{} m (nothing received)",
+                d.distance_m, dips[j].distance_m
+            )
+        } else {
+            format!("{} m (nothing received)", d.distance_m)
+        });
+        i = j + 1;
+    }
+    parts.join(", ")
+}
+
+/// The dips as a Markdown table.
+pub fn markdown(heights: &[HeightDips]) -> String {
     let mut s = String::from(
         "| anchor height | measured dips | simulated dips (CIR) | two-ray nulls 2·h_a·h_t/(nλ) |\n|---|---|---|---|\n",
     );
     for h in heights {
-        let nulls: Vec<String> = h.nulls_m.iter().map(|d| format!("{d:.1} m")).collect();
+        let nulls: Vec<String> = h.nulls_m.iter().map(|d| format!("{d:.1}")).collect();
         s += &format!(
-            "| {:.1} m | {} | {} | {} |\n",
+            "| {:.1} m | {} | {} | {} m |\n",
             h.height_m,
             list(&h.measured),
             list(&h.simulated),
@@ -267,19 +252,17 @@ mod tests {
     use super::*;
 
     /// A level falling as −20 log10 d with one file 5 dB down and one 2 dB down: the first is a dip,
-    /// the second is not; shares received are relative to the median share.
+    /// the second is not.
     #[test]
     fn a_dip_is_a_file_well_under_its_running_median() {
-        let levels: Vec<(u32, f64, f64)> = (1..=30)
-            .map(|k| {
-                let d = 2 * k;
+        let levels: Levels = distances_m()
+            .map(|d| {
                 let dip = match d {
                     20 => -5.0,
                     40 => -2.0,
                     _ => 0.0,
                 };
-                let received = if d == 20 { 0.4 } else { 0.8 };
-                (d, -60.0 - 20.0 * f64::from(d).log10() + dip, received)
+                (d, -60.0 - 20.0 * f64::from(d).log10() + dip, Some(0.9))
             })
             .collect();
         let found = dips(&levels);
@@ -291,7 +274,24 @@ mod tests {
             (found[0].depth_db - (-5.0 + 20.0 * 1.1f64.log10())).abs() < 1e-9,
             "{found:?}"
         );
-        assert!((found[0].received - 0.5).abs() < 1e-12);
+        assert_eq!(found[0].received_share, Some(0.9));
+    }
+
+    /// Files with nothing received are dips, listed as one run; the files beside them, however low,
+    /// are not dips of their own.
+    #[test]
+    fn files_with_nothing_received_are_one_dip_and_their_neighbours_none() {
+        let levels: Levels = distances_m()
+            .map(|d| match d {
+                42..=46 => (d, f64::NAN, Some(0.0)),
+                40 | 48 => (d, -90.0, Some(1.0)),
+                _ => (d, -82.0, Some(1.0)),
+            })
+            .collect();
+        let found = dips(&levels);
+        let at: Vec<u32> = found.iter().map(|d| d.distance_m).collect();
+        assert_eq!(at, [42, 44, 46], "{found:?}");
+        assert_eq!(list(&found), "42–46 m (nothing received)");
     }
 
     /// λ = c / 6.4896 GHz = 46.196 mm: for an anchor at 0.5 m under a tag at 1.0 m the nulls fall at

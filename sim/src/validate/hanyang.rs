@@ -23,6 +23,14 @@ use crate::world::{Contents, World};
 pub const HEIGHTS_M: [f64; 3] = [0.5, 1.0, 2.0];
 /// Tag height, m.
 pub const TAG_HEIGHT_M: f64 = 1.0;
+/// Distance between neighbouring files of one height, m.
+pub const FILE_STEP_M: u32 = 2;
+
+/// The files' horizontal distances at each height, m: 2 to 60 every [`FILE_STEP_M`].
+pub fn distances_m() -> impl Iterator<Item = u32> + Clone {
+    (FILE_STEP_M..=60).step_by(FILE_STEP_M as usize)
+}
+
 /// Distance bands the comparison reports, m (inclusive).
 pub const BANDS_M: [(u32, u32); 6] = [(2, 10), (12, 20), (22, 30), (32, 40), (42, 50), (52, 60)];
 
@@ -96,7 +104,7 @@ fn read_files(data_dir: &Path) -> Result<(Vec<File>, usize), DataError> {
     let mut files = Vec::new();
     let mut unusable_rows = 0;
     for h in HEIGHTS_M {
-        for d in (2..=60).step_by(2) {
+        for d in distances_m() {
             let file = root.join(format!("height_{:.1}cm/{d}m.csv", h * 100.0));
             let (ranges, unusable) = read_column(&file, "Distance")?;
             if ranges.is_empty() {
@@ -272,7 +280,7 @@ pub fn level_gaps(data_dir: &Path, seeds: u64) -> Result<LevelGaps, DataError> {
     for (k, condition) in ["LOS", "NLOS"].iter().enumerate() {
         measured[k] = vec![Vec::new(); BANDS_M.len()];
         for h in HEIGHTS_M {
-            for d in (2..=60).step_by(2) {
+            for d in distances_m() {
                 let file = root.join(format!("{condition}/height_{:.1}cm/{d}m.csv", h * 100.0));
                 if !file.exists() && *condition == "NLOS" {
                     // The NLOS set has no 2 m files.
@@ -289,7 +297,7 @@ pub fn level_gaps(data_dir: &Path, seeds: u64) -> Result<LevelGaps, DataError> {
     let mut band_of = Vec::new();
     for h in HEIGHTS_M {
         for (b, &(lo, hi)) in BANDS_M.iter().enumerate() {
-            for d in (lo..=hi).step_by(2) {
+            for d in (lo..=hi).step_by(FILE_STEP_M as usize) {
                 placements.push((h, d, 1));
                 band_of.push(b);
             }
