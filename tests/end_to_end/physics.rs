@@ -421,6 +421,22 @@ fn gamma_tm(cos: f64, re: f64, im: f64) -> (f64, f64) {
     )
 }
 
+/// Γ_TE (re, im) of a wave whose E-field is normal to the plane of incidence (upright antennas off a
+/// wall): Γ = (cos θ − √(η − sin²θ)) / (cos θ + √(η − sin²θ)), ITU-R P.2040 Eq. (31a), written out.
+fn gamma_te(cos: f64, re: f64, im: f64) -> (f64, f64) {
+    let sin2 = 1.0 - cos * cos;
+    let (a, b) = (re - sin2, im);
+    let m = (a * a + b * b).sqrt();
+    let (p, q) = (((m + a) / 2.0).sqrt(), -((m - a) / 2.0).sqrt());
+    let (num_re, num_im) = (cos - p, -q);
+    let (den_re, den_im) = (cos + p, q);
+    let den2 = den_re * den_re + den_im * den_im;
+    (
+        (num_re * den_re + num_im * den_im) / den2,
+        (num_im * den_re - num_re * den_im) / den2,
+    )
+}
+
 fn gamma_tm_squared(cos: f64, re: f64, im: f64) -> f64 {
     let (g_re, g_im) = gamma_tm(cos, re, im);
     g_re * g_re + g_im * g_im
@@ -485,32 +501,93 @@ fn the_cir_has_the_two_ray_nulls_of_a_floor_bounce() {
         "{BASE}{}[channel]\npreset = \"dw1000\"\n[channel.cir]\nenvironment = \"open_outdoor\"\n",
         person(-60.0, 0.0, false)
     ));
-    let world = World::build(&s).unwrap();
+    let eps_im = concrete_eps_im(6.4896e9);
+    let (h_a, h_t) = (0.5, 1.0);
+    assert_two_ray_nulls(
+        &s,
+        &|d| LinkPoses::facing(Point3::new(0.0, 0.0, h_a), Point3::new(d, 0.0, h_t)),
+        (h_a, h_t),
+        &|cos| gamma_tm(cos, 5.24, eps_im),
+    );
+}
+
+/// The same off a concrete wall, met in TE by upright antennas (Γ_TE → −1 at grazing too): both
+/// antennas 6 m up (the floor bounce then arrives 12 ns late, near Brewster's angle, and weak),
+/// 0.5 m and 1.0 m from the wall's face, so its first null falls at 21.6 m as the floor's did.
+#[test]
+fn the_cir_has_the_two_ray_nulls_of_a_wall_bounce() {
+    let s = scenario(&format!(
+        "{BASE}{}[channel]\npreset = \"dw1000\"\n[channel.cir]\nenvironment = \"open_outdoor\"\n\n[[obstacles]]\nshape = \"box\"\nname = \"wall\"\ncenter = [25.0, 0.85, 7.0]\nsize_m = [70.0, 0.2, 14.0]\nmaterial = \"concrete\"\n",
+        person(-60.0, 0.0, false)
+    ));
+    // A TE bounce cancels more deeply than the floor's TM one: a receiver 17 dB more sensitive keeps
+    // the null's packets, so its depth can be read.
+    let mut s = s;
+    let budget = Channel::for_scenario(&s.config).params().link_budget;
+    s.config.channel.link_budget = Some(uwb_sim::channel::link_budget::LinkBudget {
+        sensitivity_dbm: budget.sensitivity_dbm - 17.0,
+        ..budget
+    });
+    let eps_im = concrete_eps_im(6.4896e9);
+    let (face_y, h) = (0.75, 6.0);
+    let (w_a, w_t) = (0.5, 1.0);
+    assert_two_ray_nulls(
+        &s,
+        &|d| {
+            LinkPoses::facing(
+                Point3::new(0.0, face_y - w_a, h),
+                Point3::new(d, face_y - w_t, h),
+            )
+        },
+        (w_a, w_t),
+        &|cos| gamma_te(cos, 5.24, eps_im),
+    );
+}
+
+/// Over 19.5–28 m the chip's RX level (the accumulator's energy), relative to 28 m, follows the
+/// two-ray energy of a reflector `offsets` (anchor, tag) from the antennas with coefficient
+/// `gamma(cos θ)` within 1.5 dB, and its lowest point is the curve's within 0.5 m. Two copies of one
+/// pulse, the second ρ = Γ·(D/L)^(n/2)·e^(−j2π(L − D)/λ) times the first and τ = (L − D)/c later, hold
+/// (1 + |ρ|² + 2 Re ρ·R(τ)) times the first's energy over Dⁿ (D the direct path, L the image path, n
+/// the budget's exponent, R the pulse's normalised autocorrelation): the narrowband two-ray curve
+/// where R ≈ 1, with its nulls filled in by the 0.15 ns between the copies.
+fn assert_two_ray_nulls(
+    s: &Scenario,
+    poses: &dyn Fn(f64) -> LinkPoses,
+    (w_a, w_t): (f64, f64),
+    gamma: &dyn Fn(f64) -> (f64, f64),
+) {
+    let world = World::build(s).unwrap();
     let exponent = Channel::for_scenario(&s.config)
         .params()
         .link_budget
         .los_path_loss
         .exponent;
-    let f = 6.4896e9;
-    let (lambda, eps_im) = (299_792_458.0 / f, concrete_eps_im(f));
-    let (h_a, h_t) = (0.5, 1.0);
+    let lambda = 299_792_458.0 / 6.4896e9;
+    // The pulse's power spectrum is Gaussian, 10 dB down at ±B/2 (B = 499.2 MHz): its SD is
+    // B / (2·√(2 ln 10)), and the pulse's autocorrelation at τ is exp(−2π²·SD²·τ²).
+    let spectral_sd_hz = 499.2e6 / (2.0 * (2.0 * 10f64.ln()).sqrt());
     let two_ray_db = |d: f64| {
-        let direct = (d * d + (h_t - h_a) * (h_t - h_a)).sqrt();
-        let image = (d * d + (h_t + h_a) * (h_t + h_a)).sqrt();
-        let (g_re, g_im) = gamma_tm((h_a + h_t) / image, 5.24, eps_im);
+        let direct = (d * d + (w_t - w_a) * (w_t - w_a)).sqrt();
+        let image = (d * d + (w_t + w_a) * (w_t + w_a)).sqrt();
+        let (g_re, g_im) = gamma((w_a + w_t) / image);
         let ratio = (direct / image).powf(exponent / 2.0);
         let phase = -2.0 * std::f64::consts::PI * (image - direct) / lambda;
-        let (re, im) = (
-            1.0 + ratio * (g_re * phase.cos() - g_im * phase.sin()),
+        // ρ = Γ·(D/L)^(n/2)·e^(jφ); the pulses overlap by their autocorrelation at the delay τ.
+        let (rho_re, rho_im) = (
+            ratio * (g_re * phase.cos() - g_im * phase.sin()),
             ratio * (g_re * phase.sin() + g_im * phase.cos()),
         );
-        10.0 * (re * re + im * im).log10() - 10.0 * exponent * direct.log10()
+        let tau = (image - direct) / 299_792_458.0;
+        let overlap = (-2.0 * (std::f64::consts::PI * spectral_sd_hz * tau).powi(2)).exp();
+        let energy = 1.0 + rho_re * rho_re + rho_im * rho_im + 2.0 * rho_re * overlap;
+        10.0 * energy.log10() - 10.0 * exponent * direct.log10()
     };
     let rx_db = |d: f64, stream: u64| {
         let mut channel = Channel::for_scenario(&s.config);
         let mut rng = stream_rng(5, 0, stream);
         let mut devices = Devices::draw(channel.params(), 1, &mut rng);
-        let poses = LinkPoses::facing(Point3::new(0.0, 0.0, h_a), Point3::new(d, 0.0, h_t));
+        let poses = poses(d);
         let mut rx: Vec<f64> = (0..40)
             .filter_map(|k| {
                 let o = channel.exchange(&world, 0, &poses, 0.1 * k as f64, &mut devices, &mut rng);
