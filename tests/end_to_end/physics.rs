@@ -406,30 +406,23 @@ fn a_link_held_still_gives_what_fresh_evaluations_give() {
 /// material of permittivity ε' − jε'' at incidence cos θ: Γ = (η cos θ − √(η − sin²θ)) /
 /// (η cos θ + √(η − sin²θ)), ITU-R P.2040 Eq. (31b), in complex arithmetic written out here.
 fn gamma_tm(cos: f64, re: f64, im: f64) -> (f64, f64) {
-    let sin2 = 1.0 - cos * cos;
-    // √(a − jb) for the principal root: (p, −q) with p = √((|z| + a)/2), q = √((|z| − a)/2).
-    let (a, b) = (re - sin2, im);
-    let m = (a * a + b * b).sqrt();
-    let (p, q) = (((m + a) / 2.0).sqrt(), -((m - a) / 2.0).sqrt());
-    let (ec_re, ec_im) = (re * cos, -im * cos);
-    let (num_re, num_im) = (ec_re - p, ec_im - q);
-    let (den_re, den_im) = (ec_re + p, ec_im + q);
-    let den2 = den_re * den_re + den_im * den_im;
-    (
-        (num_re * den_re + num_im * den_im) / den2,
-        (num_im * den_re - num_re * den_im) / den2,
-    )
+    fresnel_ratio((re * cos, -im * cos), cos, re, im)
 }
 
 /// Γ_TE (re, im) of a wave whose E-field is normal to the plane of incidence (upright antennas off a
 /// wall): Γ = (cos θ − √(η − sin²θ)) / (cos θ + √(η − sin²θ)), ITU-R P.2040 Eq. (31a), written out.
 fn gamma_te(cos: f64, re: f64, im: f64) -> (f64, f64) {
-    let sin2 = 1.0 - cos * cos;
-    let (a, b) = (re - sin2, im);
+    fresnel_ratio((cos, 0.0), cos, re, im)
+}
+
+/// (x − √(η − sin²θ)) / (x + √(η − sin²θ)) for complex x, η = re − j·im, the principal root.
+fn fresnel_ratio((x_re, x_im): (f64, f64), cos: f64, re: f64, im: f64) -> (f64, f64) {
+    // √(a − jb) for the principal root: (p, −q) with p = √((|z| + a)/2), q = √((|z| − a)/2).
+    let (a, b) = (re - (1.0 - cos * cos), im);
     let m = (a * a + b * b).sqrt();
     let (p, q) = (((m + a) / 2.0).sqrt(), -((m - a) / 2.0).sqrt());
-    let (num_re, num_im) = (cos - p, -q);
-    let (den_re, den_im) = (cos + p, q);
+    let (num_re, num_im) = (x_re - p, x_im - q);
+    let (den_re, den_im) = (x_re + p, x_im + q);
     let den2 = den_re * den_re + den_im * den_im;
     (
         (num_re * den_re + num_im * den_im) / den2,

@@ -15,7 +15,6 @@ use std::path::Path;
 
 use super::hanyang::{self, FILE_STEP_M, HEIGHTS_M, TAG_HEIGHT_M, distances_m};
 use super::{DataError, read_column};
-use crate::channel::cir::CirConfig;
 use crate::channel::twr::SPEED_OF_LIGHT;
 use crate::scenario::channel::ChannelConfig;
 
@@ -164,13 +163,7 @@ pub fn resolved_nulls(h: f64, wavelength_m: f64) -> Vec<f64> {
 /// (the CIR on, over the site's open ground), per anchor height, with the two-ray nulls at the
 /// simulated channel's wavelength.
 pub fn compare(data_dir: &Path, seeds: u64) -> Result<Vec<HeightDips>, DataError> {
-    let channel = ChannelConfig {
-        cir: Some(CirConfig {
-            environment: hanyang::SITE_ENVIRONMENT,
-            ..Default::default()
-        }),
-        ..ChannelConfig::default()
-    };
+    let channel = hanyang::site_cir_channel();
     let wavelength_m = SPEED_OF_LIGHT / channel.centre_frequency_hz();
     let measured = measured(data_dir)?;
     let simulated = simulated(channel, seeds)?;

@@ -271,6 +271,17 @@ pub struct GapBand {
 pub const SITE_ENVIRONMENT: crate::channel::cir::Environment =
     crate::channel::cir::Environment::OpenOutdoor;
 
+/// The dw1000 preset with the channel impulse response on, its tail the site's.
+pub(super) fn site_cir_channel() -> ChannelConfig {
+    ChannelConfig {
+        cir: Some(crate::channel::cir::CirConfig {
+            environment: SITE_ENVIRONMENT,
+            ..Default::default()
+        }),
+        ..ChannelConfig::default()
+    }
+}
+
 /// The median RX − FP gap per band of the Hanyang static files (`RSSI(dBm)` − `RSSI_fp(dBm)`), LOS
 /// and NLOS, and of the dw1000 preset over the outdoor floor with `seeds` device sets. The NLOS
 /// obstruction of the data set is not described, so only the measured NLOS gap is given.
@@ -312,15 +323,8 @@ pub fn level_gaps(data_dir: &Path, seeds: u64) -> Result<LevelGaps, DataError> {
         &mut |_, k, o| simulated[band_of[k]].extend(o.levels.map(|l| l.gap_db())),
     )?;
     let mut from_cir = vec![Vec::new(); BANDS_M.len()];
-    let with_cir = ChannelConfig {
-        cir: Some(crate::channel::cir::CirConfig {
-            environment: SITE_ENVIRONMENT,
-            ..Default::default()
-        }),
-        ..ChannelConfig::default()
-    };
     exchanges(
-        &outdoor(with_cir)?,
+        &outdoor(site_cir_channel())?,
         seeds,
         1,
         &placements,
