@@ -694,3 +694,53 @@ fn the_cir_levels_gap_follows_aps006() {
         "body-blocked median gap {body:.1} dB (LOS {los:.1})"
     );
 }
+
+/// Behind a wall every path into the receiver's room crosses it, scattered or not: the CIR's energy
+/// after the first path, relative to the first path's, is the same behind 5 cm and 10 cm of
+/// concrete (within 1.5 dB), while the first path itself loses what the extra 5 cm cost.
+#[test]
+fn the_diffuse_tail_crosses_a_wall_with_the_direct_path() {
+    let world_with = |wall_m: f64| {
+        scenario(&format!(
+            "{BASE}{}[channel]\npreset = \"dw1000\"\n[channel.cir]\nenvironment = \"office\"\n\n[[obstacles]]\nshape = \"box\"\nname = \"wall\"\ncenter = [2.0, 0.0, 2.0]\nsize_m = [{wall_m}, 20.0, 4.0]\nmaterial = \"concrete\"\n",
+            person(-60.0, 0.0, false)
+        ))
+    };
+    // (first-path energy, energy after it) in the accumulator's units, means over the exchanges.
+    let energies = |s: &Scenario| {
+        let world = World::build(s).unwrap();
+        let mut channel = Channel::for_scenario(&s.config);
+        let mut rng = stream_rng(7, 0, 0);
+        let mut devices = Devices::draw(channel.params(), 1, &mut rng);
+        let poses = LinkPoses::facing(Point3::new(0.0, 0.0, 1.0), Point3::new(4.0, 0.3, 1.0));
+        let (mut first, mut after, mut n) = (0.0, 0.0, 0.0);
+        for k in 0..300 {
+            let o = channel.exchange(&world, 0, &poses, 0.1 * k as f64, &mut devices, &mut rng);
+            let Some(cir) = o.cir.as_deref() else {
+                continue;
+            };
+            assert_eq!(o.class, LinkClass::SoftNlos);
+            let edge = (cir.diagnostics.fp_index - uwb_sim::channel::cir::WINDOW_START as f64)
+                .floor() as usize;
+            let p = |t: &[f32; 2]| f64::from(t[0]).powi(2) + f64::from(t[1]).powi(2);
+            first += cir.taps[edge..edge + 4].iter().map(p).sum::<f64>();
+            after += cir.taps[edge + 8..].iter().map(p).sum::<f64>();
+            n += 1.0;
+        }
+        assert!(n > 250.0, "{n} of 300 received");
+        (first / n, after / n)
+    };
+    let db = |x: f64| 10.0 * x.log10();
+    let (thin_first, thin_after) = energies(&world_with(0.05));
+    let (thick_first, thick_after) = energies(&world_with(0.1));
+    let extra_loss = db(thin_first) - db(thick_first);
+    assert!(
+        extra_loss > 3.0,
+        "5 cm more concrete cost {extra_loss:.1} dB"
+    );
+    let (thin_ratio, thick_ratio) = (db(thin_after / thin_first), db(thick_after / thick_first));
+    assert!(
+        (thin_ratio - thick_ratio).abs() < 1.5,
+        "after / first: {thin_ratio:.1} dB behind 5 cm, {thick_ratio:.1} dB behind 10 cm (the first path {extra_loss:.1} dB weaker)"
+    );
+}

@@ -307,3 +307,61 @@ fn the_hanyang_ground_bounce_dips_are_simulated() {
         }
     }
 }
+
+/// The simulated CIR's features against the Kolakowski accumulator dumps (first path over peak,
+/// rise time, RMS delay spread; medians per exchange). The flat's tail time scale is fitted on the
+/// LOS log alone, and it is the scale the shipped flat carries; the NLOS and NDP logs are held out.
+/// What is asserted within 30 %: every LOS feature, the NLOS first path over peak and rise time, the
+/// NDP first path over peak and delay spread; the NLOS spread within 35 %; the NDP rise time (3.3 ns
+/// measured: a later arrival 4 ns after the first path is the strongest in that log) is not reached.
+#[test]
+fn the_cir_features_follow_the_kolakowski_logs() {
+    use uwb_sim::validate::{kolakowski, kolakowski_cir};
+    let fits =
+        kolakowski_cir::fit_tail_time_scale(&default_data_dir(), kolakowski::FLAT, 5).unwrap();
+    let best = fits
+        .iter()
+        .min_by(|a, b| a.misfit_db.total_cmp(&b.misfit_db))
+        .unwrap();
+    let shipped = 0.6;
+    assert!(
+        kolakowski::FLAT.contains(&format!("tail_time_scale = {shipped}")),
+        "the flat's scale is not {shipped}"
+    );
+    assert!(
+        (best.scale - shipped).abs() <= 0.05 + 1e-9,
+        "the LOS log fits best at {} ({:?})",
+        best.scale,
+        fits
+    );
+    let rows = kolakowski_cir::compare(&default_data_dir(), kolakowski::FLAT, 20).unwrap();
+    let within = |label: &str, what: &str, sim: f64, meas: f64, tol: f64| {
+        let d = (sim - meas) / meas;
+        assert!(
+            d.abs() <= tol,
+            "{label} {what}: simulated {sim:.3}, measured {meas:.3} ({:+.0} %)",
+            100.0 * d
+        );
+    };
+    // Tolerances of first path / peak, rise time and delay spread per label (None: not reached).
+    let tolerances = [
+        ("LOS", [Some(0.30), Some(0.30), Some(0.30)]),
+        ("NLOS", [Some(0.30), Some(0.30), Some(0.35)]),
+        ("NDP NLOS", [Some(0.30), None, Some(0.30)]),
+    ];
+    assert_eq!(rows.len(), tolerances.len());
+    for (r, (label, tol)) in rows.iter().zip(tolerances) {
+        assert_eq!(r.label, label);
+        let (m, s) = (&r.measured, &r.simulated);
+        let pairs = [
+            ("first path / peak", s.fp_to_peak, m.fp_to_peak),
+            ("rise", s.rise_time_ns, m.rise_time_ns),
+            ("spread", s.rms_delay_spread_ns, m.rms_delay_spread_ns),
+        ];
+        for ((what, sim, meas), tol) in pairs.into_iter().zip(tol) {
+            if let Some(tol) = tol {
+                within(label, what, sim, meas, tol);
+            }
+        }
+    }
+}

@@ -31,6 +31,8 @@ struct Candidate {
     /// The creeping detour alone (deterministic), m.
     detour_m: f64,
     loss_db: f64,
+    /// The part of `loss_db` lost in penetrable obstacles (walls, furniture), dB.
+    penetration_loss_db: f64,
     /// The carrier phase the path adds beyond its electrical length (a reflection's, a diffracting
     /// edge's), rad.
     phase_rad: f64,
@@ -190,6 +192,12 @@ impl FirstPathSearch {
         specular.clear();
         let wavelength_m = SPEED_OF_LIGHT / budget.channel.centre_frequency_hz();
 
+        // A wall on the direct line stands between the receiver and the transmitter's room: what
+        // reaches the receiver's side crosses it, scattered or not, so the diffuse tail is referred
+        // to the direct path's power through it (a body or an opaque obstacle leaves the room's
+        // scattered energy to go round it). Every penetrable obstacle counts as a wall: the world does
+        // not say which divide rooms, and furniture within one room would leave the tail as it is.
+        let wall_loss_db = direct.as_ref().map_or(0.0, |c| c.penetration_loss_db);
         let mut best: Option<(Candidate, f64)> = direct.map(|c| {
             let p = candidate_power(&c);
             (c, p)
@@ -342,12 +350,13 @@ impl FirstPathSearch {
                     body_m: 0.0,
                     detour_m: 0.0,
                     loss_db: 0.0,
+                    penetration_loss_db: 0.0,
                     phase_rad: 0.0,
                     at_anchor: dir,
                     at_tag: -dir,
                     crossed: Vec::new(),
                 };
-                let reference_dbm = candidate_power(&unobstructed);
+                let reference_dbm = candidate_power(&unobstructed) - wall_loss_db;
                 let los = path.class == LinkClass::Los;
                 let found = self.first_path_in_cir(
                     &cfg,
@@ -400,7 +409,8 @@ impl FirstPathSearch {
     }
 
     /// The CIR of an exchange made of the paths `specular` (with their powers), the environment's
-    /// tail scaled to the unobstructed direct path's power `reference_dbm` (a line-of-sight tail where
+    /// tail scaled to `reference_dbm` (the direct path's power without a body's or an opaque
+    /// obstacle's loss, with the walls'; see [`Accumulator::add_tail`]) (a line-of-sight tail where
     /// `los`), and noise; the path its leading edge belongs to with its power, the chip's levels and
     /// the record; `Err` when no edge reaches the threshold or the packet is too weak. An edge in the
     /// diffuse tail, at no geometric path, is a path of the tail's: `unobstructed`'s direction, its
@@ -441,6 +451,7 @@ impl FirstPathSearch {
             .map(|(_, p)| 10f64.powf(p / 10.0))
             .sum();
         if let Some(tail) = cfg.environment.tail(los) {
+            let tail = tail.time_scaled(cfg.tail_time_scale);
             acc.add_tail(&tail, direct_at, reference_dbm, traced_mw, &mut draws);
         }
         acc.add_noise(cfg.tap_noise_dbm(), &mut draws);
@@ -549,6 +560,7 @@ impl FirstPathSearch {
                     body_m: 0.0,
                     detour_m: 0.0,
                     loss_db: edge.loss_db(limits.wavelength_m),
+                    penetration_loss_db: 0.0,
                     phase_rad: if params.cir.is_some() {
                         edge.phase_rad(limits.wavelength_m)
                     } else {
@@ -568,6 +580,7 @@ impl FirstPathSearch {
                             body_m: along.body_m,
                             detour_m: along.detour_m,
                             loss_db: bare.loss_db + along.loss_db,
+                            penetration_loss_db: along.penetration_loss_db,
                             crossed: along.crossed,
                             ..bare
                         };
@@ -681,6 +694,7 @@ impl FirstPathSearch {
             body_m: along.body_m,
             detour_m: along.detour_m,
             loss_db: along.loss_db,
+            penetration_loss_db: along.penetration_loss_db,
             phase_rad: 0.0,
             at_anchor: dir,
             at_tag: -dir,
@@ -701,6 +715,7 @@ fn reflected(r: &Reflection<'_>, first: Along, second: Along, phased: bool) -> C
         body_m: along.body_m,
         detour_m: along.detour_m,
         loss_db: along.loss_db + r.loss_db,
+        penetration_loss_db: along.penetration_loss_db,
         phase_rad: if phased { r.phase_rad() } else { 0.0 },
         at_anchor: r.at_anchor,
         at_tag: r.at_tag,
@@ -717,6 +732,8 @@ struct Along {
     /// The creeping detours alone.
     detour_m: f64,
     loss_db: f64,
+    /// The part of `loss_db` lost in penetrable obstacles.
+    penetration_loss_db: f64,
     soft: bool,
     body: bool,
     crossed: Vec<(MaterialId, f64)>,
@@ -729,6 +746,7 @@ impl Along {
         self.body_m += next.body_m;
         self.detour_m += next.detour_m;
         self.loss_db += next.loss_db;
+        self.penetration_loss_db += next.penetration_loss_db;
         self.soft |= next.soft;
         self.body |= next.body;
         self.crossed.extend(next.crossed);
@@ -780,7 +798,9 @@ fn path_effects(
         let cos = c.cos_incidence(&dir);
         let te = fresnel::te_fraction(&dir, &c.entry_normal, &fresnel::ANTENNA_POLARISATION);
         along.penetration_m += material.penetration_excess_m(t, cos);
-        along.loss_db += material.penetration_loss_db(t, cos, te);
+        let loss_db = material.penetration_loss_db(t, cos, te);
+        along.loss_db += loss_db;
+        along.penetration_loss_db += loss_db;
         along.soft = true;
         along.crossed.push((info.material, t));
     }

@@ -131,10 +131,29 @@ pub(super) fn run(args: &ValidateArgs, out: &mut dyn Write) -> anyhow::Result<()
     )?;
     writeln!(
         out,
-        "of results/1.log (LOS), 6.log (NLOS) and 3.log (NDP NLOS), medians per exchange; fitted on 1.log: the dynamic-range floor and the fraction of the first path's peak FP_INDEX is reported at"
+        "of results/1.log (LOS), 6.log (NLOS) and 3.log (NDP NLOS), medians per exchange; fitted on 1.log: the dynamic-range floor, the fraction of the first path's peak FP_INDEX is reported at, and the tail's time scale (below)"
     )?;
     writeln!(out)?;
     write!(out, "{}", crate::validate::kolakowski_cir::markdown(&c))?;
+    writeln!(out)?;
+    let fits = crate::validate::kolakowski_cir::fit_tail_time_scale(
+        &data,
+        crate::validate::kolakowski::FLAT,
+        args.seeds,
+    )?;
+    if let Some(best) = fits
+        .iter()
+        .min_by(|a, b| a.misfit_db.total_cmp(&b.misfit_db))
+    {
+        let published = fits.iter().find(|f| (f.scale - 1.0).abs() < 1e-9);
+        writeln!(
+            out,
+            "The flat's tail_time_scale against results/1.log alone: the simulated mean power-delay profile (taps 8–59 after the edge, each exchange relative to its peak) fits the log's best at {:.2} (RMS {:.2} dB; the published set, 1.00: {})",
+            best.scale,
+            best.misfit_db,
+            published.map_or("–".to_string(), |f| format!("{:.2} dB", f.misfit_db)),
+        )?;
+    }
     Ok(())
 }
 

@@ -5,9 +5,10 @@
 //! simulated in the transcribed flat with the CIR on, and the features NLOS detectors use
 //! ([`CirFeatures`]) are compared per label, the medians over the exchanges.
 //!
-//! What was fitted on these logs: the accumulator's dynamic-range floor and the fraction of the first
-//! path's peak at which the chip reports its index (both on `1.log`); the pulse shape
-//! follows from the bandwidth and is only compared with them (see `channel::cir::pulse`).
+//! What was fitted on these logs, all on `1.log` (LOS): the accumulator's dynamic-range floor, the
+//! fraction of the first path's peak at which the chip reports its index, and the flat's
+//! `tail_time_scale` ([`fit_tail_time_scale`]); the pulse shape follows from the bandwidth and is
+//! only compared with them (see `channel::cir::pulse`). The NLOS and NDP logs are held out.
 
 use std::path::Path;
 
@@ -23,6 +24,18 @@ use crate::world::World;
 
 /// The logs and their labels (`results/labels.csv` of the data set).
 const LOGS: [(u32, &str); 3] = [(1, "LOS"), (6, "NLOS"), (3, "NDP NLOS")];
+
+/// The LOS log, on which the tail's time scale is fitted.
+const FIT_LOG: u32 = 1;
+
+/// Taps after the leading edge over which the power-delay profiles are compared: from past the first
+/// path's pulse (and the floor bounce beside it) to where the measured profile reaches the
+/// accumulator's floor.
+const PDP_TAPS: std::ops::Range<usize> = 8..60;
+
+/// The time scales tried, from 0.40 to 1.00 in steps of 0.05.
+const SCALES: std::ops::RangeInclusive<u32> = 8..=20;
+const SCALE_STEP: f64 = 0.05;
 
 /// Accumulator length of a 64 MHz-PRF dump.
 const DUMP_TAPS: usize = 1016;
@@ -148,13 +161,7 @@ fn medians(f: &[CirFeatures]) -> CirFeatures {
 pub fn compare(data_dir: &Path, flat: &str, seeds: u64) -> Result<Vec<LabelCir>, DataError> {
     let dir = data_dir.join("kolakowski-uwb-cirs-2018");
     let placements = super::kolakowski::placements_by_file(&dir)?;
-    let mut scenario = Scenario::from_text(
-        flat.to_string(),
-        Path::new("worlds/validation/kolakowski_flat.toml"),
-    )
-    .map_err(|e| DataError::Simulation(e.to_string()))?;
-    scenario.config.channel.enable_cir();
-    let world = World::build(&scenario).map_err(|e| DataError::Simulation(e.to_string()))?;
+    let (scenario, world) = flat_with_cir(flat)?;
     let mut rows = Vec::new();
     for (id, label) in LOGS {
         let file = dir.join("results").join(format!("{id}.log"));
@@ -168,35 +175,19 @@ pub fn compare(data_dir: &Path, flat: &str, seeds: u64) -> Result<Vec<LabelCir>,
                 )
             })
             .collect();
-        let (anchor, tag) = placements
-            .get(&id)
-            .copied()
-            .ok_or_else(|| DataError::Format {
-                file: dir.join("results").join("pairs.csv"),
-                line: 0,
-                reason: format!("no placement for file {id}"),
-            })?;
-        let poses = LinkPoses::facing(
-            Point3::new(anchor[0], anchor[1], super::kolakowski::HEIGHT_M),
-            Point3::new(tag[0], tag[1], super::kolakowski::HEIGHT_M),
-        );
+        let poses = placement_poses(&dir, &placements, id)?;
         let mut simulated = Vec::new();
-        for seed in 0..seeds {
-            let mut channel = Channel::for_scenario(&scenario.config);
-            let mut rng = stream_rng(seed, 2, u64::from(id));
-            let mut devices = Devices::draw(channel.params(), 1, &mut rng);
-            for k in 0..logged.len() {
-                let o = channel.exchange(&world, 0, &poses, 0.1 * k as f64, &mut devices, &mut rng);
-                if let Some(cir) = o.cir.as_deref() {
-                    let mag: Vec<f64> = cir
-                        .taps
-                        .iter()
-                        .map(|[re, im]| f64::from(re.hypot(*im)))
-                        .collect();
-                    simulated.extend(features(&mag, cir.diagnostics.fp_index));
-                }
-            }
-        }
+        simulate(
+            &scenario,
+            &world,
+            id,
+            &poses,
+            logged.len(),
+            seeds,
+            |mag, fp| {
+                simulated.extend(features(mag, fp));
+            },
+        );
         rows.push(LabelCir {
             label: label.to_string(),
             exchanges: measured.len(),
@@ -206,6 +197,169 @@ pub fn compare(data_dir: &Path, flat: &str, seeds: u64) -> Result<Vec<LabelCir>,
         });
     }
     Ok(rows)
+}
+
+/// The flat of the TOML text `flat` with its CIR on, and its world.
+fn flat_with_cir(flat: &str) -> Result<(Scenario, World), DataError> {
+    let mut scenario = Scenario::from_text(
+        flat.to_string(),
+        Path::new("worlds/validation/kolakowski_flat.toml"),
+    )
+    .map_err(|e| DataError::Simulation(e.to_string()))?;
+    scenario.config.channel.enable_cir();
+    let world = World::build(&scenario).map_err(|e| DataError::Simulation(e.to_string()))?;
+    Ok((scenario, world))
+}
+
+/// The anchor and tag of log `id`'s placement (`placements` read from the data set in `dir`), the
+/// antennas facing each other at the flat's height.
+fn placement_poses(
+    dir: &Path,
+    placements: &super::kolakowski::LogPlacements,
+    id: u32,
+) -> Result<LinkPoses, DataError> {
+    let (anchor, tag) = placements
+        .get(&id)
+        .copied()
+        .ok_or_else(|| DataError::Format {
+            file: dir.join("results").join("pairs.csv"),
+            line: 0,
+            reason: format!("no placement for file {id}"),
+        })?;
+    Ok(LinkPoses::facing(
+        Point3::new(anchor[0], anchor[1], super::kolakowski::HEIGHT_M),
+        Point3::new(tag[0], tag[1], super::kolakowski::HEIGHT_M),
+    ))
+}
+
+/// Runs `seeds` × `exchanges` exchanges of the placement of log `id` at `poses`, handing each
+/// simulated accumulator's window magnitudes and its FP_INDEX (accumulator index) to `each`.
+fn simulate(
+    scenario: &Scenario,
+    world: &World,
+    id: u32,
+    poses: &LinkPoses,
+    exchanges: usize,
+    seeds: u64,
+    mut each: impl FnMut(&[f64], f64),
+) {
+    let mut mag = Vec::new();
+    for seed in 0..seeds {
+        let mut channel = Channel::for_scenario(&scenario.config);
+        let mut rng = stream_rng(seed, 2, u64::from(id));
+        let mut devices = Devices::draw(channel.params(), 1, &mut rng);
+        for k in 0..exchanges {
+            let o = channel.exchange(world, 0, poses, 0.1 * k as f64, &mut devices, &mut rng);
+            if let Some(cir) = o.cir.as_deref() {
+                mag.clear();
+                mag.extend(cir.taps.iter().map(|[re, im]| f64::from(re.hypot(*im))));
+                each(&mag, cir.diagnostics.fp_index);
+            }
+        }
+    }
+}
+
+/// The mean power-delay profile over [`PDP_TAPS`] after the leading edge, each exchange's power
+/// relative to its own peak tap, in dB; `None` without an exchange.
+#[derive(Default)]
+struct MeanPdp {
+    sum: Vec<f64>,
+    n: usize,
+}
+
+impl MeanPdp {
+    /// Adds the window `mag` (from accumulator index [`WINDOW_START`]) whose edge is at accumulator
+    /// index `fp_index`.
+    fn add(&mut self, mag: &[f64], fp_index: f64) {
+        let edge = fp_index - WINDOW_START as f64;
+        let peak = mag.iter().cloned().fold(0.0, f64::max);
+        if !(edge >= 0.0) || !(peak > 0.0) || edge as usize + PDP_TAPS.end > mag.len() {
+            return;
+        }
+        self.sum.resize(PDP_TAPS.end, 0.0);
+        let base = edge.floor() as usize;
+        for (k, s) in self.sum.iter_mut().enumerate() {
+            *s += (mag[base + k] / peak).powi(2);
+        }
+        self.n += 1;
+    }
+
+    fn db(&self) -> Option<Vec<f64>> {
+        (self.n > 0).then(|| {
+            self.sum[PDP_TAPS]
+                .iter()
+                .map(|s| 10.0 * (s / self.n as f64).log10())
+                .collect()
+        })
+    }
+}
+
+/// How well a tail time scale fits the LOS log: the RMS, over the taps of [`PDP_TAPS`], of the
+/// simulated mean power-delay profile less the measured one, dB.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct ScaleFit {
+    /// `tail_time_scale`.
+    pub scale: f64,
+    /// RMS difference, dB.
+    pub misfit_db: f64,
+}
+
+/// Fits the flat's `tail_time_scale` on the LOS log alone: for each scale from 0.40 to 1.00 (steps
+/// of 0.05), the misfit of the simulated mean power-delay profile (`seeds` × the log's exchanges)
+/// to the log's; the fits in that order.
+pub fn fit_tail_time_scale(
+    data_dir: &Path,
+    flat: &str,
+    seeds: u64,
+) -> Result<Vec<ScaleFit>, DataError> {
+    let dir = data_dir.join("kolakowski-uwb-cirs-2018");
+    let file = dir.join("results").join(format!("{FIT_LOG}.log"));
+    let (logged, _) = read_log(&file)?;
+    let mut measured = MeanPdp::default();
+    for c in &logged {
+        measured.add(
+            &c.magnitudes[WINDOW_START..WINDOW_START + WINDOW_TAPS],
+            c.fp_index,
+        );
+    }
+    let measured = measured.db().ok_or_else(|| DataError::Format {
+        file: file.clone(),
+        line: 0,
+        reason: "no accumulator with a first-path index".into(),
+    })?;
+    let placements = super::kolakowski::placements_by_file(&dir)?;
+    let poses = placement_poses(&dir, &placements, FIT_LOG)?;
+    let (mut scenario, world) = flat_with_cir(flat)?;
+    let mut fits = Vec::new();
+    for step in SCALES {
+        let scale = f64::from(step) * SCALE_STEP;
+        if let Some(cir) = scenario.config.channel.cir.as_mut() {
+            cir.tail_time_scale = scale;
+        }
+        let mut simulated = MeanPdp::default();
+        simulate(
+            &scenario,
+            &world,
+            FIT_LOG,
+            &poses,
+            logged.len(),
+            seeds,
+            |m, fp| simulated.add(m, fp),
+        );
+        let simulated = simulated
+            .db()
+            .ok_or_else(|| DataError::Simulation("no simulated exchange was received".into()))?;
+        let n = measured.len() as f64;
+        let misfit_db = (measured
+            .iter()
+            .zip(&simulated)
+            .map(|(m, s)| (s - m).powi(2))
+            .sum::<f64>()
+            / n)
+            .sqrt();
+        fits.push(ScaleFit { scale, misfit_db });
+    }
+    Ok(fits)
 }
 
 /// The comparison as a Markdown table.

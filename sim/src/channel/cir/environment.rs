@@ -264,6 +264,49 @@ impl TailModel {
         self.rays.mean_gap_ns() <= 2.0 * TAP_S * 1e9
     }
 
+    /// The set with every delay `scale` times as long: arrival rates over `scale`, decay times
+    /// (Γ, γ₀, γ_rise, γ₁) times it; k_γ, the cluster count, the shadowing and the powers relative
+    /// to the first ray unchanged, so the response is the set's compressed (or stretched) in delay,
+    /// with the same energy. Room electromagnetics ties the decay to the room (Sabine's
+    /// 4V/(c·η·A): a smaller or more absorbent room decays faster), so a site unlike the class's
+    /// buildings keeps the class's structure on its own time scale. The tapped industrial sets keep
+    /// one ray per tap.
+    pub fn time_scaled(self, scale: f64) -> Self {
+        let rays = match self.rays {
+            Rays::Poisson(l) => Rays::Poisson(l / scale),
+            Rays::Mixed {
+                lambda_1,
+                lambda_2,
+                beta,
+            } => Rays::Mixed {
+                lambda_1: lambda_1 / scale,
+                lambda_2: lambda_2 / scale,
+                beta,
+            },
+            Rays::Tapped => Rays::Tapped,
+        };
+        let first = match self.first {
+            FirstCluster::Rising {
+                gamma_rise,
+                gamma_1,
+                chi,
+            } => FirstCluster::Rising {
+                gamma_rise: gamma_rise * scale,
+                gamma_1: gamma_1 * scale,
+                chi,
+            },
+            other => other,
+        };
+        Self {
+            cluster_rate: self.cluster_rate / scale,
+            rays,
+            cluster_decay: self.cluster_decay * scale,
+            ray_decay: self.ray_decay * scale,
+            first,
+            ..self
+        }
+    }
+
     /// True for the line-of-sight sets, whose first ray is the direct path.
     pub fn starts_with_the_direct_path(&self) -> bool {
         self.first == FirstCluster::AtDirect
@@ -415,6 +458,52 @@ mod tests {
             );
         }
         assert!(sink.rays.is_empty());
+    }
+
+    /// A time-scaled set is the set compressed in delay: the industrial NLOS cluster at scale 0.5
+    /// follows the closed form with γ_rise = 2 ns and γ₁ = 9.85 ns; the residential NLOS set's
+    /// power-weighted mean delay halves at 0.5 and its energy relative to the first ray stays.
+    #[test]
+    fn a_time_scaled_set_is_the_set_compressed_in_delay() {
+        let model = Environment::Industrial
+            .tail(false)
+            .unwrap()
+            .time_scaled(0.5);
+        let mut sink = Collect::default();
+        model.draw(10.0, 200, &mut stream_rng(1, 0, 0), &mut sink);
+        let shape = |tau: f64| (1.0 - 0.99 * (-tau / 2.0).exp()) * (-tau / 9.85).exp();
+        let tap_ns = TAP_S * 1e9;
+        let (t0, p0) = sink.dense[5];
+        for &(tap, p) in &sink.dense[6..40] {
+            let tau = |t: usize| (t as f64 - 10.0) * tap_ns;
+            let expected = shape(tau(tap)) / shape(tau(t0));
+            assert!(
+                (p / p0 - expected).abs() < 1e-12 * expected.max(1.0),
+                "tap {tap}"
+            );
+        }
+        // Mean delay and energy over many draws (positions in taps after the direct path at 10).
+        let moments = |scale: f64| {
+            let model = Environment::Residential
+                .tail(false)
+                .unwrap()
+                .time_scaled(scale);
+            let mut rng = stream_rng(4, 0, 0);
+            let (mut energy, mut weighted) = (0.0, 0.0);
+            for _ in 0..4000 {
+                let mut sink = Collect::default();
+                model.draw(10.0, 100_000, &mut rng, &mut sink);
+                for (at, p) in sink.rays {
+                    energy += p;
+                    weighted += p * (at - 10.0);
+                }
+            }
+            (energy, weighted / energy)
+        };
+        let (e1, d1) = moments(1.0);
+        let (e2, d2) = moments(0.5);
+        assert!((d2 / d1 - 0.5).abs() < 0.03, "mean delay {d1} → {d2} taps");
+        assert!((e2 / e1 - 1.0).abs() < 0.05, "energy {e1} → {e2}");
     }
 
     /// Ray gaps of the mixed Poisson process average β/λ₁ + (1 − β)/λ₂ (residential LOS: 6.09 ns), and

@@ -112,6 +112,11 @@ const EDGE_LEAD_TAPS: f64 = 3.0;
 /// How far after its pulse centre the edge may lie for the edge to be that path's, taps (noise).
 const EDGE_LAG_TAPS: f64 = 0.5;
 
+/// Bounds of `tail_time_scale`: from a closet to a hall ten times the class's buildings.
+pub const MIN_TAIL_TIME_SCALE: f64 = 0.05;
+/// See [`MIN_TAIL_TIME_SCALE`].
+pub const MAX_TAIL_TIME_SCALE: f64 = 10.0;
+
 /// `[channel.cir]`: the channel impulse response per exchange.
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields, default)]
@@ -128,6 +133,10 @@ pub struct CirConfig {
     pub noise_dbm: f64,
     /// Leading-edge threshold in noise SDs, NTM (default 13, the user manual's LDE_CFG1 setting).
     pub ntm: f64,
+    /// The site's delays over the environment class's: the diffuse tail's arrival and decay times
+    /// are the class's times this (default 1, the published set; below 1 for a site smaller or more
+    /// absorbent than the buildings the class was measured in). See [`TailModel::time_scaled`].
+    pub tail_time_scale: f64,
 }
 
 impl Default for CirConfig {
@@ -138,6 +147,7 @@ impl Default for CirConfig {
             rxpacc: 230,
             noise_dbm: -111.2,
             ntm: 13.0,
+            tail_time_scale: 1.0,
         }
     }
 }
@@ -153,6 +163,13 @@ impl CirConfig {
         }
         if !(self.ntm.is_finite() && self.ntm > 0.0 && self.ntm <= 100.0) {
             return Err("ntm: must be within (0, 100]".into());
+        }
+        if !(self.tail_time_scale.is_finite()
+            && (MIN_TAIL_TIME_SCALE..=MAX_TAIL_TIME_SCALE).contains(&self.tail_time_scale))
+        {
+            return Err(format!(
+                "tail_time_scale: must be within {MIN_TAIL_TIME_SCALE}..{MAX_TAIL_TIME_SCALE}"
+            ));
         }
         Ok(())
     }
@@ -377,9 +394,10 @@ impl Accumulator {
     }
 
     /// Adds a realisation of the diffuse tail `model` after the direct path at window position
-    /// `direct_at`. The model's response is normalised to the power `reference_dbm` of the
-    /// unobstructed direct path, as the model normalises its impulse responses to the path gain (an
-    /// obstacle on the direct line leaves the energy scattered from elsewhere in the room): in a
+    /// `direct_at`. The model's response is normalised to the power `reference_dbm` of the direct
+    /// path as the receiver's room sees it, as the model normalises its impulse responses to the
+    /// path gain (the caller's: unobstructed where a body or an opaque obstacle blocks the direct
+    /// line, whose scattered energy goes round them; through the walls it crosses otherwise): in a
     /// line-of-sight set the multipath gets its share beside the model's first ray (whose place the
     /// geometric direct path takes), in an NLOS set all of it. The traced reflections, `traced_mw`
     /// (mW), are part of that multipath: the tail carries the rest.
