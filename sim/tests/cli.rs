@@ -76,7 +76,11 @@ fn bench_times_the_scheduled_exchanges() {
             ms > 0.0 && (links_per_s * ms / 1e3 / 80.0 - 1.0).abs() < 0.01,
             "{line}"
         );
-        assert!((real_time * ms / 1e3 / 2.0 - 1.0).abs() < 0.01, "{line}");
+        // The real-time factor is printed to the unit: at a slow run's tens that is a few percent.
+        assert!(
+            (real_time - 2.0 / (ms / 1e3)).abs() <= 0.5 + 0.01 * real_time,
+            "{line}"
+        );
     }
     let none = uwbsim(&["bench", "--runs", "0"]);
     assert!(!none.status.success());

@@ -74,6 +74,13 @@ fn wrong_types_and_ranges() {
     assert!(e.contains("bad.toml:4:14") && e.contains("-3"), "{e}");
     let e = error(&format!("{GOOD}[channel.cir]\nrxpacc = 0\n"));
     assert!(e.contains("channel.cir") && e.contains("rxpacc"), "{e}");
+    for scale in ["0.0", "-1.0", "nan", "11.0"] {
+        let e = error(&format!("{GOOD}[channel.cir]\ntail_time_scale = {scale}\n"));
+        assert!(
+            e.contains("channel.cir") && e.contains("tail_time_scale") && e.contains("0.05..10"),
+            "{e}"
+        );
+    }
     let e = error(&format!("{GOOD}[channel.cir]\nenvironment = \"moon\"\n"));
     assert!(e.contains("bad.toml:4:") && e.contains("moon"), "{e}");
     let e = error(&format!("{GOOD}[channel.cir]\nntmm = 13\n"));

@@ -697,7 +697,8 @@ fn the_cir_levels_gap_follows_aps006() {
 
 /// Behind a wall every path into the receiver's room crosses it, scattered or not: the CIR's energy
 /// after the first path, relative to the first path's, is the same behind 5 cm and 10 cm of
-/// concrete (within 1.5 dB), while the first path itself loses what the extra 5 cm cost.
+/// concrete (within 1.5 dB), while the first path itself loses what the extra 5 cm cost by ITU-R
+/// P.2040 (concrete at 6.5 GHz: 142.6 dB/m, 7.1 dB; the reported first-path levels within 1 dB).
 #[test]
 fn the_diffuse_tail_crosses_a_wall_with_the_direct_path() {
     let world_with = |wall_m: f64| {
@@ -706,14 +707,15 @@ fn the_diffuse_tail_crosses_a_wall_with_the_direct_path() {
             person(-60.0, 0.0, false)
         ))
     };
-    // (first-path energy, energy after it) in the accumulator's units, means over the exchanges.
+    // (first-path energy, energy after it) in the accumulator's units, means over the exchanges,
+    // and the mean reported first-path level, dBm.
     let energies = |s: &Scenario| {
         let world = World::build(s).unwrap();
         let mut channel = Channel::for_scenario(&s.config);
         let mut rng = stream_rng(7, 0, 0);
         let mut devices = Devices::draw(channel.params(), 1, &mut rng);
         let poses = LinkPoses::facing(Point3::new(0.0, 0.0, 1.0), Point3::new(4.0, 0.3, 1.0));
-        let (mut first, mut after, mut n) = (0.0, 0.0, 0.0);
+        let (mut first, mut after, mut fp_dbm, mut n) = (0.0, 0.0, 0.0, 0.0);
         for k in 0..300 {
             let o = channel.exchange(&world, 0, &poses, 0.1 * k as f64, &mut devices, &mut rng);
             let Some(cir) = o.cir.as_deref() else {
@@ -725,17 +727,18 @@ fn the_diffuse_tail_crosses_a_wall_with_the_direct_path() {
             let p = |t: &[f32; 2]| f64::from(t[0]).powi(2) + f64::from(t[1]).powi(2);
             first += cir.taps[edge..edge + 4].iter().map(p).sum::<f64>();
             after += cir.taps[edge + 8..].iter().map(p).sum::<f64>();
+            fp_dbm += cir.diagnostics.levels.fp_dbm;
             n += 1.0;
         }
         assert!(n > 250.0, "{n} of 300 received");
-        (first / n, after / n)
+        (first / n, after / n, fp_dbm / n)
     };
     let db = |x: f64| 10.0 * x.log10();
-    let (thin_first, thin_after) = energies(&world_with(0.05));
-    let (thick_first, thick_after) = energies(&world_with(0.1));
-    let extra_loss = db(thin_first) - db(thick_first);
+    let (thin_first, thin_after, thin_fp) = energies(&world_with(0.05));
+    let (thick_first, thick_after, thick_fp) = energies(&world_with(0.1));
+    let extra_loss = thin_fp - thick_fp;
     assert!(
-        extra_loss > 3.0,
+        (extra_loss - 142.6 * 0.05).abs() < 1.0,
         "5 cm more concrete cost {extra_loss:.1} dB"
     );
     let (thin_ratio, thick_ratio) = (db(thin_after / thin_first), db(thick_after / thick_first));

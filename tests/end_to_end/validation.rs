@@ -314,6 +314,7 @@ fn the_hanyang_ground_bounce_dips_are_simulated() {
 /// What is asserted within 30 %: every LOS feature, the NLOS first path over peak and rise time, the
 /// NDP first path over peak and delay spread; the NLOS spread within 35 %; the NDP rise time (3.3 ns
 /// measured: a later arrival 4 ns after the first path is the strongest in that log) is not reached.
+/// The fit runs on 5 seeds (the command on 20); its grid steps by 0.05.
 #[test]
 fn the_cir_features_follow_the_kolakowski_logs() {
     use uwb_sim::validate::{kolakowski, kolakowski_cir};
@@ -323,11 +324,12 @@ fn the_cir_features_follow_the_kolakowski_logs() {
         .iter()
         .min_by(|a, b| a.misfit_db.total_cmp(&b.misfit_db))
         .unwrap();
-    let shipped = 0.6;
-    assert!(
-        kolakowski::FLAT.contains(&format!("tail_time_scale = {shipped}")),
-        "the flat's scale is not {shipped}"
-    );
+    let flat = uwb_sim::scenario::Scenario::from_text(
+        kolakowski::FLAT.to_string(),
+        std::path::Path::new("worlds/validation/kolakowski_flat.toml"),
+    )
+    .unwrap();
+    let shipped = flat.config.channel.cir.unwrap().tail_time_scale;
     assert!(
         (best.scale - shipped).abs() <= 0.05 + 1e-9,
         "the LOS log fits best at {} ({:?})",

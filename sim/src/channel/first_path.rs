@@ -31,8 +31,6 @@ struct Candidate {
     /// The creeping detour alone (deterministic), m.
     detour_m: f64,
     loss_db: f64,
-    /// The part of `loss_db` lost in penetrable obstacles (walls, furniture), dB.
-    penetration_loss_db: f64,
     /// The carrier phase the path adds beyond its electrical length (a reflection's, a diffracting
     /// edge's), rad.
     phase_rad: f64,
@@ -192,12 +190,6 @@ impl FirstPathSearch {
         specular.clear();
         let wavelength_m = SPEED_OF_LIGHT / budget.channel.centre_frequency_hz();
 
-        // A wall on the direct line stands between the receiver and the transmitter's room: what
-        // reaches the receiver's side crosses it, scattered or not, so the diffuse tail is referred
-        // to the direct path's power through it (a body or an opaque obstacle leaves the room's
-        // scattered energy to go round it). Every penetrable obstacle counts as a wall: the world does
-        // not say which divide rooms, and furniture within one room would leave the tail as it is.
-        let wall_loss_db = direct.as_ref().map_or(0.0, |c| c.penetration_loss_db);
         let mut best: Option<(Candidate, f64)> = direct.map(|c| {
             let p = candidate_power(&c);
             (c, p)
@@ -350,13 +342,24 @@ impl FirstPathSearch {
                     body_m: 0.0,
                     detour_m: 0.0,
                     loss_db: 0.0,
-                    penetration_loss_db: 0.0,
                     phase_rad: 0.0,
                     at_anchor: dir,
                     at_tag: -dir,
                     crossed: Vec::new(),
                 };
-                let reference_dbm = candidate_power(&unobstructed) - wall_loss_db;
+                // A wall on the direct line stands between the receiver and the transmitter's
+                // room: what reaches the receiver's side crosses it, scattered or not, so the
+                // diffuse tail is referred to the unobstructed power less the walls' loss (a body or
+                // an opaque obstacle, which the room's scattered energy goes round, costs it
+                // nothing), and never below the strongest traced path, which brings its own share.
+                let walls_dbm = candidate_power(&unobstructed) - self.wall_loss_db(world, a, tag);
+                let reference_dbm = specular
+                    .iter()
+                    .filter(|(c, _)| {
+                        c.class == LinkClass::HardNlos || c.class == LinkClass::Diffracted
+                    })
+                    .map(|(_, p)| *p)
+                    .fold(walls_dbm, f64::max);
                 let los = path.class == LinkClass::Los;
                 let found = self.first_path_in_cir(
                     &cfg,
@@ -482,6 +485,31 @@ impl FirstPathSearch {
     }
 
     /// Materials of the opaque objects on the direct path `a → t` (for a lost link's record).
+    /// What the penetrable obstacles on the direct line `a → t` cost a wave crossing them at normal
+    /// incidence (through their thickness along their normal), dB: the diffuse field crosses a wall
+    /// at every angle, and its best way through is head on. Every penetrable obstacle counts as a
+    /// wall: the world does not say which divide rooms (furniture within one room would leave the
+    /// room's scattered energy as it is). Traced now if the direct path's search did not.
+    fn wall_loss_db(&mut self, world: &World, a: &Point3<f64>, t: &Point3<f64>) -> f64 {
+        if self.crossings_untraced {
+            world.trace(a, t, &mut self.crossings);
+            self.crossings_untraced = false;
+        }
+        let dir = t - a;
+        self.crossings
+            .iter()
+            .filter_map(|c| {
+                let info = &world.objects()[c.object as usize];
+                let material = world.material(info.material);
+                (!info.kind.is_human() && !material.opaque).then(|| {
+                    let te =
+                        fresnel::te_fraction(&dir, &c.entry_normal, &fresnel::ANTENNA_POLARISATION);
+                    material.penetration_loss_db(c.thickness_m() * c.cos_incidence(&dir), 1.0, te)
+                })
+            })
+            .sum()
+    }
+
     fn opaque_crossed(
         &mut self,
         world: &World,
@@ -560,7 +588,6 @@ impl FirstPathSearch {
                     body_m: 0.0,
                     detour_m: 0.0,
                     loss_db: edge.loss_db(limits.wavelength_m),
-                    penetration_loss_db: 0.0,
                     phase_rad: if params.cir.is_some() {
                         edge.phase_rad(limits.wavelength_m)
                     } else {
@@ -580,7 +607,6 @@ impl FirstPathSearch {
                             body_m: along.body_m,
                             detour_m: along.detour_m,
                             loss_db: bare.loss_db + along.loss_db,
-                            penetration_loss_db: along.penetration_loss_db,
                             crossed: along.crossed,
                             ..bare
                         };
@@ -694,7 +720,6 @@ impl FirstPathSearch {
             body_m: along.body_m,
             detour_m: along.detour_m,
             loss_db: along.loss_db,
-            penetration_loss_db: along.penetration_loss_db,
             phase_rad: 0.0,
             at_anchor: dir,
             at_tag: -dir,
@@ -715,7 +740,6 @@ fn reflected(r: &Reflection<'_>, first: Along, second: Along, phased: bool) -> C
         body_m: along.body_m,
         detour_m: along.detour_m,
         loss_db: along.loss_db + r.loss_db,
-        penetration_loss_db: along.penetration_loss_db,
         phase_rad: if phased { r.phase_rad() } else { 0.0 },
         at_anchor: r.at_anchor,
         at_tag: r.at_tag,
@@ -732,8 +756,6 @@ struct Along {
     /// The creeping detours alone.
     detour_m: f64,
     loss_db: f64,
-    /// The part of `loss_db` lost in penetrable obstacles.
-    penetration_loss_db: f64,
     soft: bool,
     body: bool,
     crossed: Vec<(MaterialId, f64)>,
@@ -746,7 +768,6 @@ impl Along {
         self.body_m += next.body_m;
         self.detour_m += next.detour_m;
         self.loss_db += next.loss_db;
-        self.penetration_loss_db += next.penetration_loss_db;
         self.soft |= next.soft;
         self.body |= next.body;
         self.crossed.extend(next.crossed);
@@ -798,9 +819,7 @@ fn path_effects(
         let cos = c.cos_incidence(&dir);
         let te = fresnel::te_fraction(&dir, &c.entry_normal, &fresnel::ANTENNA_POLARISATION);
         along.penetration_m += material.penetration_excess_m(t, cos);
-        let loss_db = material.penetration_loss_db(t, cos, te);
-        along.loss_db += loss_db;
-        along.penetration_loss_db += loss_db;
+        along.loss_db += material.penetration_loss_db(t, cos, te);
         along.soft = true;
         along.crossed.push((info.material, t));
     }

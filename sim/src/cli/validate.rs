@@ -148,7 +148,9 @@ pub(super) fn run(args: &ValidateArgs, out: &mut dyn Write) -> anyhow::Result<()
         let published = fits.iter().find(|f| (f.scale - 1.0).abs() < 1e-9);
         writeln!(
             out,
-            "The flat's tail_time_scale against results/1.log alone: the simulated mean power-delay profile (taps 8–59 after the edge, each exchange relative to its peak) fits the log's best at {:.2} (RMS {:.2} dB; the published set, 1.00: {})",
+            "The flat's tail_time_scale against results/1.log alone: the simulated mean power-delay profile (taps {}–{} after the edge, each exchange relative to its peak) fits the log's best at {:.2} (RMS {:.2} dB; the published set, 1.00: {})",
+            crate::validate::kolakowski_cir::PDP_TAPS.start,
+            crate::validate::kolakowski_cir::PDP_TAPS.end - 1,
             best.scale,
             best.misfit_db,
             published.map_or("–".to_string(), |f| format!("{:.2} dB", f.misfit_db)),

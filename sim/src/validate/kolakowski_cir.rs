@@ -31,10 +31,11 @@ const FIT_LOG: u32 = 1;
 /// Taps after the leading edge over which the power-delay profiles are compared: from past the first
 /// path's pulse (and the floor bounce beside it) to where the measured profile reaches the
 /// accumulator's floor.
-const PDP_TAPS: std::ops::Range<usize> = 8..60;
+pub const PDP_TAPS: std::ops::Range<usize> = 8..60;
 
-/// The time scales tried, from 0.40 to 1.00 in steps of 0.05.
+/// The time scales tried, in steps of [`SCALE_STEP`]: from 0.40 to 1.00.
 const SCALES: std::ops::RangeInclusive<u32> = 8..=20;
+/// Step of the scales tried.
 const SCALE_STEP: f64 = 0.05;
 
 /// Accumulator length of a 64 MHz-PRF dump.
@@ -259,8 +260,8 @@ fn simulate(
     }
 }
 
-/// The mean power-delay profile over [`PDP_TAPS`] after the leading edge, each exchange's power
-/// relative to its own peak tap, in dB; `None` without an exchange.
+/// The mean power-delay profile of exchanges from their leading edge on, each exchange's power
+/// relative to its own peak tap.
 #[derive(Default)]
 struct MeanPdp {
     sum: Vec<f64>,
@@ -284,6 +285,7 @@ impl MeanPdp {
         self.n += 1;
     }
 
+    /// The mean over [`PDP_TAPS`], dB; `None` without an exchange.
     fn db(&self) -> Option<Vec<f64>> {
         (self.n > 0).then(|| {
             self.sum[PDP_TAPS]
@@ -304,9 +306,9 @@ pub struct ScaleFit {
     pub misfit_db: f64,
 }
 
-/// Fits the flat's `tail_time_scale` on the LOS log alone: for each scale from 0.40 to 1.00 (steps
-/// of 0.05), the misfit of the simulated mean power-delay profile (`seeds` × the log's exchanges)
-/// to the log's; the fits in that order.
+/// Fits the flat's `tail_time_scale` on the LOS log alone: for each scale from 0.40 to 1.00 in
+/// steps of 0.05, the misfit of the simulated mean power-delay profile (`seeds` × the log's
+/// exchanges) to the log's; the fits in that order.
 pub fn fit_tail_time_scale(
     data_dir: &Path,
     flat: &str,

@@ -123,6 +123,9 @@ pub struct TailModel {
     sigma_cluster_db: f64,
     first: FirstCluster,
     single_cluster: bool,
+    /// Power of each ray of a tapped set over the set's: a tapped line keeps one ray per tap when
+    /// its delays are scaled, so its rays carry 1/scale to keep the energy (1 for the other sets).
+    tap_gain: f64,
 }
 
 impl Environment {
@@ -141,6 +144,7 @@ impl Environment {
                     sigma_cluster_db: sigma,
                     first,
                     single_cluster: false,
+                    tap_gain: 1.0,
                 }
             };
         let mixed = |lambda_1, lambda_2, beta| Rays::Mixed {
@@ -265,13 +269,18 @@ impl TailModel {
     }
 
     /// The set with every delay `scale` times as long: arrival rates over `scale`, decay times
-    /// (Γ, γ₀, γ_rise, γ₁) times it; k_γ, the cluster count, the shadowing and the powers relative
-    /// to the first ray unchanged, so the response is the set's compressed (or stretched) in delay,
-    /// with the same energy. Room electromagnetics ties the decay to the room (Sabine's
-    /// 4V/(c·η·A): a smaller or more absorbent room decays faster), so a site unlike the class's
-    /// buildings keeps the class's structure on its own time scale. The tapped industrial sets keep
-    /// one ray per tap.
+    /// (Γ, γ₀, γ_rise, γ₁) times it; k_γ, the cluster count and the shadowing unchanged, so the
+    /// response is the set's compressed (or stretched) in delay, with the same energy relative to
+    /// its first ray. Room electromagnetics ties the decay to the room (Sabine's 4V/(c·η·A): a
+    /// smaller or more absorbent room decays faster), so a site unlike the class's buildings keeps
+    /// the class's structure on its own time scale. The tapped industrial sets keep one ray per tap,
+    /// each carrying 1/scale of its power; where a decay time falls under a tap, the taps no longer
+    /// sample the decay and the energy is only approximately kept.
     pub fn time_scaled(self, scale: f64) -> Self {
+        let tap_gain = match self.rays {
+            Rays::Tapped => self.tap_gain / scale,
+            _ => self.tap_gain,
+        };
         let rays = match self.rays {
             Rays::Poisson(l) => Rays::Poisson(l / scale),
             Rays::Mixed {
@@ -303,6 +312,7 @@ impl TailModel {
             cluster_decay: self.cluster_decay * scale,
             ray_decay: self.ray_decay * scale,
             first,
+            tap_gain,
             ..self
         }
     }
@@ -313,7 +323,8 @@ impl TailModel {
     }
 
     /// Draws one realisation of the tail over `taps` taps after the direct path's tap position
-    /// `direct_at`, in powers relative to the unobstructed direct path's, into `sink`.
+    /// `direct_at`, in powers relative to the set's first ray (the direct path of a line-of-sight
+    /// set), into `sink`.
     pub fn draw<R: RngCore + ?Sized, S: TailSink + ?Sized>(
         &self,
         direct_at: f64,
@@ -396,7 +407,10 @@ impl TailModel {
                         None => power / gamma * fall,
                     };
                     let skip_direct = first && self.first == FirstCluster::AtDirect && tau < tap_ns;
-                    let p = mean * density * if skip_direct { tau / tap_ns } else { 1.0 };
+                    let p = mean
+                        * density
+                        * self.tap_gain
+                        * if skip_direct { tau / tap_ns } else { 1.0 };
                     sink.dense(tap, p);
                     fall *= fall_step;
                     rising *= rise_step;
@@ -461,16 +475,17 @@ mod tests {
     }
 
     /// A time-scaled set is the set compressed in delay: the industrial NLOS cluster at scale 0.5
-    /// follows the closed form with γ_rise = 2 ns and γ₁ = 9.85 ns; the residential NLOS set's
-    /// power-weighted mean delay halves at 0.5 and its energy relative to the first ray stays.
+    /// follows the closed form with γ_rise = 2 ns and γ₁ = 9.85 ns, with the energy of the
+    /// unscaled cluster (a tapped line's sum over taps of e^(−τ/γ) is γ/Δ + 1/2: 2.4 % short of
+    /// double at twice γ); the residential NLOS set, drawn from the same stream, gives the same rays
+    /// at half their delays with the same powers (exponential gaps and waits scale with their means).
     #[test]
     fn a_time_scaled_set_is_the_set_compressed_in_delay() {
-        let model = Environment::Industrial
-            .tail(false)
-            .unwrap()
-            .time_scaled(0.5);
+        let industrial = Environment::Industrial.tail(false).unwrap();
         let mut sink = Collect::default();
-        model.draw(10.0, 200, &mut stream_rng(1, 0, 0), &mut sink);
+        industrial
+            .time_scaled(0.5)
+            .draw(10.0, 200, &mut stream_rng(1, 0, 0), &mut sink);
         let shape = |tau: f64| (1.0 - 0.99 * (-tau / 2.0).exp()) * (-tau / 9.85).exp();
         let tap_ns = TAP_S * 1e9;
         let (t0, p0) = sink.dense[5];
@@ -482,28 +497,30 @@ mod tests {
                 "tap {tap}"
             );
         }
-        // Mean delay and energy over many draws (positions in taps after the direct path at 10).
-        let moments = |scale: f64| {
-            let model = Environment::Residential
-                .tail(false)
-                .unwrap()
-                .time_scaled(scale);
-            let mut rng = stream_rng(4, 0, 0);
-            let (mut energy, mut weighted) = (0.0, 0.0);
-            for _ in 0..4000 {
-                let mut sink = Collect::default();
-                model.draw(10.0, 100_000, &mut rng, &mut sink);
-                for (at, p) in sink.rays {
-                    energy += p;
-                    weighted += p * (at - 10.0);
-                }
-            }
-            (energy, weighted / energy)
+        let mut unscaled = Collect::default();
+        industrial.draw(10.0, 400, &mut stream_rng(1, 0, 0), &mut unscaled);
+        let energy = |c: &Collect| c.dense.iter().map(|(_, p)| p).sum::<f64>();
+        let ratio = energy(&sink) / energy(&unscaled);
+        assert!((ratio - 1.0).abs() < 0.04, "energy ratio {ratio}");
+
+        let rays = |scale: f64| {
+            let model = Environment::Residential.tail(false).unwrap();
+            let mut sink = Collect::default();
+            model
+                .time_scaled(scale)
+                .draw(10.0, 100_000, &mut stream_rng(4, 0, 0), &mut sink);
+            sink.rays
         };
-        let (e1, d1) = moments(1.0);
-        let (e2, d2) = moments(0.5);
-        assert!((d2 / d1 - 0.5).abs() < 0.03, "mean delay {d1} → {d2} taps");
-        assert!((e2 / e1 - 1.0).abs() < 0.05, "energy {e1} → {e2}");
+        let (full, half) = (rays(1.0), rays(0.5));
+        assert!(full.len() > 20, "{} rays", full.len());
+        assert_eq!(full.len(), half.len());
+        for ((a, p), (b, q)) in full.iter().zip(&half) {
+            assert!(
+                ((b - 10.0) - 0.5 * (a - 10.0)).abs() < 1e-9 * a,
+                "{a} → {b}"
+            );
+            assert!((q - p).abs() < 1e-9 * p, "{p} → {q}");
+        }
     }
 
     /// Ray gaps of the mixed Poisson process average β/λ₁ + (1 − β)/λ₂ (residential LOS: 6.09 ns), and
