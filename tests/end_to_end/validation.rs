@@ -320,10 +320,7 @@ fn the_cir_features_follow_the_kolakowski_logs() {
     use uwb_sim::validate::{kolakowski, kolakowski_cir};
     let fits =
         kolakowski_cir::fit_tail_time_scale(&default_data_dir(), kolakowski::FLAT, 5).unwrap();
-    let best = fits
-        .iter()
-        .min_by(|a, b| a.misfit_db.total_cmp(&b.misfit_db))
-        .unwrap();
+    let best = kolakowski_cir::ScaleFit::best(&fits).unwrap();
     let flat = uwb_sim::scenario::Scenario::from_text(
         kolakowski::FLAT.to_string(),
         std::path::Path::new("worlds/validation/kolakowski_flat.toml"),

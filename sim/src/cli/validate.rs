@@ -141,10 +141,7 @@ pub(super) fn run(args: &ValidateArgs, out: &mut dyn Write) -> anyhow::Result<()
         crate::validate::kolakowski::FLAT,
         args.seeds,
     )?;
-    if let Some(best) = fits
-        .iter()
-        .min_by(|a, b| a.misfit_db.total_cmp(&b.misfit_db))
-    {
+    if let Some(best) = crate::validate::kolakowski_cir::ScaleFit::best(&fits) {
         let published = fits.iter().find(|f| (f.scale - 1.0).abs() < 1e-9);
         writeln!(
             out,

@@ -306,6 +306,15 @@ pub struct ScaleFit {
     pub misfit_db: f64,
 }
 
+impl ScaleFit {
+    /// The fit of least misfit among `fits`.
+    pub fn best(fits: &[ScaleFit]) -> Option<ScaleFit> {
+        fits.iter()
+            .copied()
+            .min_by(|a, b| a.misfit_db.total_cmp(&b.misfit_db))
+    }
+}
+
 /// Fits the flat's `tail_time_scale` on the LOS log alone: for each scale from 0.40 to 1.00 in
 /// steps of 0.05, the misfit of the simulated mean power-delay profile (`seeds` × the log's
 /// exchanges) to the log's; the fits in that order.

@@ -460,18 +460,28 @@ mod tests {
         assert!(model.is_dense() && !model.starts_with_the_direct_path());
         let mut sink = Collect::default();
         model.draw(10.0, 200, &mut stream_rng(1, 0, 0), &mut sink);
-        let shape = |tau: f64| (1.0 - 0.99 * (-tau / 4.0).exp()) * (-tau / 19.7).exp();
-        let tap_ns = TAP_S * 1e9;
+        assert_rising_cluster(&sink, 6..60, 4.0, 19.7);
+        assert!(sink.rays.is_empty());
+    }
+
+    /// The taps `taps` of a tail drawn after a direct path at tap 10, relative to tap 5's, follow
+    /// (1 − 0.99·e^(−τ/γ_rise))·e^(−τ/γ₁) to 1e-12.
+    fn assert_rising_cluster(
+        sink: &Collect,
+        taps: std::ops::Range<usize>,
+        gamma_rise: f64,
+        gamma_1: f64,
+    ) {
+        let shape = |tau: f64| (1.0 - 0.99 * (-tau / gamma_rise).exp()) * (-tau / gamma_1).exp();
+        let tau = |t: usize| (t as f64 - 10.0) * TAP_S * 1e9;
         let (t0, p0) = sink.dense[5];
-        for &(tap, p) in &sink.dense[6..60] {
-            let tau = |t: usize| (t as f64 - 10.0) * tap_ns;
+        for &(tap, p) in &sink.dense[taps] {
             let expected = shape(tau(tap)) / shape(tau(t0));
             assert!(
                 (p / p0 - expected).abs() < 1e-12 * expected.max(1.0),
                 "tap {tap}"
             );
         }
-        assert!(sink.rays.is_empty());
     }
 
     /// A time-scaled set is the set compressed in delay: the industrial NLOS cluster at scale 0.5
@@ -486,17 +496,7 @@ mod tests {
         industrial
             .time_scaled(0.5)
             .draw(10.0, 200, &mut stream_rng(1, 0, 0), &mut sink);
-        let shape = |tau: f64| (1.0 - 0.99 * (-tau / 2.0).exp()) * (-tau / 9.85).exp();
-        let tap_ns = TAP_S * 1e9;
-        let (t0, p0) = sink.dense[5];
-        for &(tap, p) in &sink.dense[6..40] {
-            let tau = |t: usize| (t as f64 - 10.0) * tap_ns;
-            let expected = shape(tau(tap)) / shape(tau(t0));
-            assert!(
-                (p / p0 - expected).abs() < 1e-12 * expected.max(1.0),
-                "tap {tap}"
-            );
-        }
+        assert_rising_cluster(&sink, 6..40, 2.0, 9.85);
         let mut unscaled = Collect::default();
         industrial.draw(10.0, 400, &mut stream_rng(1, 0, 0), &mut unscaled);
         let energy = |c: &Collect| c.dense.iter().map(|(_, p)| p).sum::<f64>();

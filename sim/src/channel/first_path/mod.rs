@@ -3,18 +3,22 @@
 //! reflection; and what follows from the path before the clocks run (its power, the reported levels,
 //! the antennas' group delays, the level bias).
 
+mod along;
+mod diffracted;
+
+use along::{path_effects, reflected};
+use diffracted::EdgeLimits;
+
 use super::cir::{Accumulator, CirConfig, CirRecord};
 use super::components::PathDelays;
-use super::diffraction::EquivalentEdge;
-use super::fresnel;
 use super::levels::{self, Arrival};
 use super::materials::MaterialId;
 use super::outcome::LinkClass;
 use super::reflections::{Reflection, ReflectionSearch};
 use super::twr::SPEED_OF_LIGHT;
 use crate::scenario::channel::ChannelParams;
-use crate::world::{Blocker, Crossing, EdgePaths, ObjectId, ObjectKind, World};
-use nalgebra::{Isometry3, Point2, Point3, Vector3};
+use crate::world::{Blocker, Crossing, EdgePaths, World};
+use nalgebra::{Point3, Vector3};
 use rand::RngCore;
 use uwb_localize::SignalLevels;
 
@@ -100,37 +104,6 @@ pub(super) struct FirstPathSearch {
     specular: Vec<(Candidate, f64)>,
     accumulator: Accumulator,
 }
-
-/// What bounds the search for paths around edges: the longest path considered, the wavelength, and
-/// the link's power and detection.
-struct EdgeLimits<'a> {
-    longest_m: f64,
-    wavelength_m: f64,
-    power: &'a dyn Fn(&Candidate) -> f64,
-    detected: &'a dyn Fn(f64) -> bool,
-}
-
-/// A path around edges to try: its length, its points, and the path to fall back on if it cuts into
-/// an obstacle it bends around.
-type Attempt<'a> = (f64, &'a Vec<Point3<f64>>, Option<&'a Vec<Point3<f64>>>);
-
-/// Why a path around edges is not one.
-enum Leg {
-    /// Another opaque obstacle is in the way.
-    Blocked(ObjectId),
-    /// It cuts into an obstacle it bends around.
-    Clipped,
-    /// Something else stops it.
-    Unusable,
-}
-
-/// How far a path may run inside an obstacle it bends around, m: it touches them at its bends and
-/// runs along their faces, which a ray cast sees as crossings of no thickness.
-const GRAZING_M: f64 = 1e-6;
-
-/// How many times the set of obstacles a path must bend around grows when every path around the
-/// current set is blocked by another opaque obstacle.
-const MAX_BLOCKER_GROWTH: usize = 3;
 
 /// Keeps `c` (of power `p`) in `best` if it is better: detected beats undetected, then the earlier
 /// arrival among detected ones, the stronger among undetected ones. Returns the best detected
@@ -352,7 +325,9 @@ impl FirstPathSearch {
                 // diffuse tail is referred to the unobstructed power less the walls' loss (a body or
                 // an opaque obstacle, which the room's scattered energy goes round, costs it
                 // nothing), and never below the strongest traced path, which brings its own share.
-                let walls_dbm = candidate_power(&unobstructed) - self.wall_loss_db(world, a, tag);
+                let crossings = self.direct_crossings(world, a, tag);
+                let walls_dbm =
+                    candidate_power(&unobstructed) - along::wall_loss_db(world, crossings, a, tag);
                 let reference_dbm = specular
                     .iter()
                     .filter(|(c, _)| {
@@ -484,200 +459,26 @@ impl FirstPathSearch {
         Ok((path, power, d.levels, record))
     }
 
-    /// Materials of the opaque objects on the direct path `a → t` (for a lost link's record).
-    /// What the penetrable obstacles on the direct line `a → t` cost a wave crossing them at normal
-    /// incidence (through their thickness along their normal), dB: the diffuse field crosses a wall
-    /// at every angle, and its best way through is head on. Every penetrable obstacle counts as a
-    /// wall: the world does not say which divide rooms (furniture within one room would leave the
-    /// room's scattered energy as it is). Traced now if the direct path's search did not.
-    fn wall_loss_db(&mut self, world: &World, a: &Point3<f64>, t: &Point3<f64>) -> f64 {
+    /// The crossings of the direct path `a → t`, traced now if the direct path's search did not.
+    fn direct_crossings(&mut self, world: &World, a: &Point3<f64>, t: &Point3<f64>) -> &[Crossing] {
         if self.crossings_untraced {
             world.trace(a, t, &mut self.crossings);
             self.crossings_untraced = false;
         }
-        let dir = t - a;
-        self.crossings
-            .iter()
-            .filter_map(|c| {
-                let info = &world.objects()[c.object as usize];
-                let material = world.material(info.material);
-                (!info.kind.is_human() && !material.opaque).then(|| {
-                    let te =
-                        fresnel::te_fraction(&dir, &c.entry_normal, &fresnel::ANTENNA_POLARISATION);
-                    material.penetration_loss_db(c.thickness_m() * c.cos_incidence(&dir), 1.0, te)
-                })
-            })
-            .sum()
+        &self.crossings
     }
 
+    /// Materials of the objects on the direct path `a → t` (for a lost link's record).
     fn opaque_crossed(
         &mut self,
         world: &World,
         a: &Point3<f64>,
         t: &Point3<f64>,
     ) -> Vec<(MaterialId, f64)> {
-        if self.crossings_untraced {
-            world.trace(a, t, &mut self.crossings);
-            self.crossings_untraced = false;
-        }
-        self.crossings
+        self.direct_crossings(world, a, t)
             .iter()
             .map(|c| (world.objects()[c.object as usize].material, c.thickness_m()))
             .collect()
-    }
-
-    /// The candidates bending around the edges of the opaque obstacles on the direct path `a → t`
-    /// (traced now if the direct path's search did not), with their powers, into `out`. A path blocked
-    /// by another opaque obstacle makes the paths go around it too, up to [`MAX_BLOCKER_GROWTH`]
-    /// times. Paths are tried shortest first; those longer than `limits.longest_m`, those too weak to
-    /// be detected before anything along them is counted, and those no earlier than a detected one
-    /// already found are not traced.
-    #[allow(clippy::too_many_arguments)]
-    fn diffracted_paths(
-        &mut self,
-        params: &ChannelParams,
-        world: &World,
-        a: &Point3<f64>,
-        t: &Point3<f64>,
-        limits: &EdgeLimits<'_>,
-        rng: &mut dyn RngCore,
-        out: &mut Vec<(Candidate, f64)>,
-    ) {
-        if self.crossings_untraced {
-            world.trace(a, t, &mut self.crossings);
-            self.crossings_untraced = false;
-        }
-        let mut blockers: Vec<ObjectId> = self
-            .crossings
-            .iter()
-            .filter(|c| world.is_opaque(c.object))
-            .map(|c| c.object)
-            .collect();
-        let length =
-            |p: &[Point3<f64>]| -> f64 { p.windows(2).map(|w| (w[1] - w[0]).norm()).sum() };
-        for _ in 0..=MAX_BLOCKER_GROWTH {
-            blockers.sort_unstable();
-            blockers.dedup();
-            let mut paths = std::mem::take(&mut self.edge_paths);
-            world.edge_paths(&blockers, a, t, &mut paths);
-            let mut more = Vec::new();
-            let mut earliest_m = f64::INFINITY;
-            // Each path shortened, or as found where the shortened one cuts into an obstacle it
-            // bends around; tried shortest first.
-            let mut tried: Vec<Attempt<'_>> = paths
-                .as_slice()
-                .iter()
-                .map(|p| (length(&p.shortest), &p.shortest, Some(&p.taut)))
-                .collect();
-            let mut k = 0;
-            while k < tried.len() {
-                tried[k..].sort_by(|p, q| p.0.total_cmp(&q.0));
-                let (length_m, path, fallback) = tried[k];
-                k += 1;
-                if length_m > limits.longest_m || length_m >= earliest_m {
-                    break;
-                }
-                let Some(edge) = EquivalentEdge::of(path) else {
-                    continue;
-                };
-                let n = path.len();
-                let bare = Candidate {
-                    class: LinkClass::Diffracted,
-                    length_m,
-                    penetration_m: 0.0,
-                    body_m: 0.0,
-                    detour_m: 0.0,
-                    loss_db: edge.loss_db(limits.wavelength_m),
-                    phase_rad: if params.cir.is_some() {
-                        edge.phase_rad(limits.wavelength_m)
-                    } else {
-                        0.0
-                    },
-                    at_anchor: (path[1] - path[0]).normalize(),
-                    at_tag: (path[n - 2] - path[n - 1]).normalize(),
-                    crossed: Vec::new(),
-                };
-                if !(limits.detected)((limits.power)(&bare)) {
-                    continue;
-                }
-                match self.along_path(world, params, path, &blockers, &mut *rng) {
-                    Ok(along) => {
-                        let c = Candidate {
-                            penetration_m: along.penetration_m,
-                            body_m: along.body_m,
-                            detour_m: along.detour_m,
-                            loss_db: bare.loss_db + along.loss_db,
-                            crossed: along.crossed,
-                            ..bare
-                        };
-                        let p = (limits.power)(&c);
-                        if (limits.detected)(p) {
-                            earliest_m = earliest_m.min(c.arrival_m());
-                        }
-                        out.push((c, p));
-                    }
-                    Err(Leg::Blocked(other)) => more.push(other),
-                    Err(Leg::Clipped) => {
-                        if let Some(taut) = fallback {
-                            tried.push((length(taut), taut, None));
-                        }
-                    }
-                    Err(Leg::Unusable) => {}
-                }
-            }
-            self.edge_paths = paths;
-            if !out.is_empty() || more.is_empty() {
-                return;
-            }
-            blockers.extend(more);
-        }
-    }
-
-    /// The effects along every leg of `path`, leaving out the obstacles it bends around (it touches
-    /// them at its bends and runs along their faces between), or why the path is not one.
-    fn along_path(
-        &mut self,
-        world: &World,
-        params: &ChannelParams,
-        path: &[Point3<f64>],
-        around: &[ObjectId],
-        rng: &mut dyn RngCore,
-    ) -> Result<Along, Leg> {
-        let mut total = Along::default();
-        for w in path.windows(2) {
-            world.trace(&w[0], &w[1], &mut self.leg_crossings);
-            self.kept_crossings.clear();
-            for c in &self.leg_crossings {
-                if around.binary_search(&c.object).is_err() {
-                    self.kept_crossings.push(*c);
-                } else if c.thickness_m() > GRAZING_M {
-                    // A stretch along a face is seen as a crossing too; one through the body has
-                    // its middle inside.
-                    let middle = w[0] + (w[1] - w[0]).normalize() * ((c.entry_m + c.exit_m) / 2.0);
-                    if world.depth_inside(c.object, &middle) > GRAZING_M {
-                        return Err(Leg::Clipped);
-                    }
-                }
-            }
-            if let Some(c) = self
-                .kept_crossings
-                .iter()
-                .find(|c| world.is_opaque(c.object))
-            {
-                return Err(Leg::Blocked(c.object));
-            }
-            let leg = path_effects(
-                world,
-                params,
-                &self.kept_crossings,
-                &w[0],
-                &w[1],
-                Some(&mut *rng),
-            )
-            .ok_or(Leg::Unusable)?;
-            total.add(leg);
-        }
-        Ok(total)
     }
 
     /// The direct path of anchor `anchor`, unless an opaque obstacle blocks it.
@@ -726,113 +527,4 @@ impl FirstPathSearch {
             crossed: along.crossed,
         })
     }
-}
-
-/// A reflection's candidate path from the effects along its two legs, with the phase the reflection
-/// adds where `phased` (the channel impulse response is on).
-fn reflected(r: &Reflection<'_>, first: Along, second: Along, phased: bool) -> Candidate {
-    let mut along = first;
-    along.add(second);
-    Candidate {
-        class: LinkClass::HardNlos,
-        length_m: r.length_m,
-        penetration_m: along.penetration_m,
-        body_m: along.body_m,
-        detour_m: along.detour_m,
-        loss_db: along.loss_db + r.loss_db,
-        phase_rad: if phased { r.phase_rad() } else { 0.0 },
-        at_anchor: r.at_anchor,
-        at_tag: r.at_tag,
-        crossed: along.crossed,
-    }
-}
-
-/// What the stretches of one straight leg add up to.
-#[derive(Debug, Default)]
-struct Along {
-    penetration_m: f64,
-    /// Creeping detours and drawn tails.
-    body_m: f64,
-    /// The creeping detours alone.
-    detour_m: f64,
-    loss_db: f64,
-    soft: bool,
-    body: bool,
-    crossed: Vec<(MaterialId, f64)>,
-}
-
-impl Along {
-    /// Adds the effects of the next stretch.
-    fn add(&mut self, next: Along) {
-        self.penetration_m += next.penetration_m;
-        self.body_m += next.body_m;
-        self.detour_m += next.detour_m;
-        self.loss_db += next.loss_db;
-        self.soft |= next.soft;
-        self.body |= next.body;
-        self.crossed.extend(next.crossed);
-    }
-
-    fn class(&self, clear: LinkClass) -> LinkClass {
-        if self.body {
-            LinkClass::BodyBlocked
-        } else if self.soft {
-            LinkClass::SoftNlos
-        } else {
-            clear
-        }
-    }
-}
-
-/// Effects of the crossings of the segment `a → b`; `None` if an opaque obstacle blocks it. A body's
-/// stochastic tail is drawn from `rng`, or left out without one.
-fn path_effects(
-    world: &World,
-    params: &ChannelParams,
-    crossings: &[Crossing],
-    a: &Point3<f64>,
-    b: &Point3<f64>,
-    mut rng: Option<&mut dyn RngCore>,
-) -> Option<Along> {
-    let mut along = Along::default();
-    for c in crossings {
-        let info = &world.objects()[c.object as usize];
-        if info.kind.is_human() {
-            let axis = body_axis(world, info.kind);
-            let r = info.body_radius_m;
-            let effect = match rng.as_deref_mut() {
-                Some(rng) => params.body.effect(a, b, axis, r, &mut &mut *rng),
-                None => params.body.shadow(a, b, axis, r).0,
-            };
-            along.body_m += effect.detour_m + effect.tail_m;
-            along.detour_m += effect.detour_m;
-            along.loss_db += effect.loss_db;
-            along.body = true;
-            continue;
-        }
-        let material = world.material(info.material);
-        if material.opaque {
-            return None;
-        }
-        let t = c.thickness_m();
-        let dir = b - a;
-        let cos = c.cos_incidence(&dir);
-        let te = fresnel::te_fraction(&dir, &c.entry_normal, &fresnel::ANTENNA_POLARISATION);
-        along.penetration_m += material.penetration_excess_m(t, cos);
-        along.loss_db += material.penetration_loss_db(t, cos, te);
-        along.soft = true;
-        along.crossed.push((info.material, t));
-    }
-    Some(along)
-}
-
-fn body_axis(world: &World, kind: ObjectKind) -> Point2<f64> {
-    let pose = match kind {
-        ObjectKind::Person => world.world_from_person(),
-        ObjectKind::Pedestrian(i) => world
-            .world_from_pedestrian(i)
-            .unwrap_or_else(Isometry3::identity),
-        _ => Isometry3::identity(),
-    };
-    Point2::new(pose.translation.x, pose.translation.y)
 }
