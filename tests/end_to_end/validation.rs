@@ -314,7 +314,11 @@ fn the_hanyang_ground_bounce_dips_are_simulated() {
 /// What is asserted within 30 %: every LOS feature, the NLOS first path over peak and rise time, the
 /// NDP first path over peak and delay spread; the NLOS spread within 35 %; the NDP rise time (3.3 ns
 /// measured: a later arrival 4 ns after the first path is the strongest in that log) is not reached.
-/// The fit runs on 5 seeds (the command on 20); its grid steps by 0.05.
+/// The fit runs on 5 seeds (the command on 20); its grid steps by 0.05. The RX − FP gap each NLOS
+/// log adds over the LOS log's is held within 2 dB of the chip's. The LOS gap itself reads 2.2 dB
+/// under the chip's: the log holds arrivals 3–6 taps after the edge within 1–6 dB of its peak, where
+/// this placement's floor and ceiling bounces fall (0.97 and 1.26 m longer), 8–15 dB over the
+/// simulated ones.
 #[test]
 fn the_cir_features_follow_the_kolakowski_logs() {
     use uwb_sim::validate::{kolakowski, kolakowski_cir};
@@ -362,5 +366,17 @@ fn the_cir_features_follow_the_kolakowski_logs() {
                 within(label, what, sim, meas, tol);
             }
         }
+    }
+    // What each obstruction adds to the RX − FP gap over the LOS log's, within 2 dB of what the
+    // chip reported (held out: nothing was fitted on the NLOS and NDP logs, nor on any level).
+    let los = &rows[0];
+    for r in &rows[1..] {
+        let measured = r.measured_gap_db - los.measured_gap_db;
+        let simulated = r.simulated_gap_db - los.simulated_gap_db;
+        assert!(
+            (simulated - measured).abs() <= 2.0,
+            "{}: the gap over the LOS log's is {simulated:+.2} dB simulated, {measured:+.2} dB measured",
+            r.label
+        );
     }
 }

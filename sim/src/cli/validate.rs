@@ -136,6 +136,13 @@ pub(super) fn run(args: &ValidateArgs, out: &mut dyn Write) -> anyhow::Result<()
     writeln!(out)?;
     write!(out, "{}", crate::validate::kolakowski_cir::markdown(&c))?;
     writeln!(out)?;
+    writeln!(
+        out,
+        "The RX − FP level gap of the same exchanges (the logs' RSL − FSL against the simulated chip's), median per exchange; the NLOS logs' over the LOS log's is what their obstructions add (the gaps were not fitted; the fits on 1.log above enter them)"
+    )?;
+    writeln!(out)?;
+    write!(out, "{}", crate::validate::kolakowski_cir::gap_markdown(&c))?;
+    writeln!(out)?;
     let fits = crate::validate::kolakowski_cir::fit_tail_time_scale(
         &data,
         crate::validate::kolakowski::FLAT,

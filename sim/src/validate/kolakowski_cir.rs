@@ -9,6 +9,11 @@
 //! fraction of the first path's peak at which the chip reports its index, and the flat's
 //! `tail_time_scale` ([`fit_tail_time_scale`]); the pulse shape follows from the bandwidth and is
 //! only compared with them (see `channel::cir::pulse`). The NLOS and NDP logs are held out.
+//!
+//! Each `RX OK` line also carries the chip's received and first-path levels (RSL, FSL: RX_POWER and
+//! FP_POWER of the user manual §4.7), and their gap is compared with the simulated chip's, per log and
+//! as each NLOS log's gap over the LOS log's: the flat's obstructions are described, so the gap an
+//! obstruction adds can be checked here, which the Hanyang logs (obstruction undescribed) cannot.
 
 use std::path::Path;
 
@@ -21,6 +26,7 @@ use crate::channel::{Channel, Devices, LinkPoses};
 use crate::rng::stream_rng;
 use crate::scenario::Scenario;
 use crate::world::World;
+use uwb_localize::SignalLevels;
 
 /// The logs and their labels (`results/labels.csv` of the data set).
 const LOGS: [(u32, &str); 3] = [(1, "LOS"), (6, "NLOS"), (3, "NDP NLOS")];
@@ -41,13 +47,15 @@ const SCALE_STEP: f64 = 0.05;
 /// Accumulator length of a 64 MHz-PRF dump.
 const DUMP_TAPS: usize = 1016;
 
-/// One exchange of a log: the chip's first-path index and its accumulator.
+/// One exchange of a log: the chip's first-path index, its levels and its accumulator.
 #[derive(Debug, Clone)]
 pub struct LoggedCir {
     /// HLP: the first-path index, taps.
     pub fp_index: f64,
     /// NTH: the leading-edge detection threshold, magnitude.
     pub threshold: f64,
+    /// RSL and FSL: the received and first-path levels the chip reported, dBm.
+    pub levels: SignalLevels,
     /// Magnitudes of the 1016 taps.
     pub magnitudes: Vec<f64>,
 }
@@ -66,7 +74,7 @@ pub fn read_log(file: &Path) -> Result<(Vec<LoggedCir>, usize), DataError> {
     };
     let mut out = Vec::new();
     let mut skipped = 0;
-    let mut fp: Option<(f64, f64)> = None;
+    let mut fp: Option<(f64, f64, SignalLevels)> = None;
     let mut taps: Option<Vec<f64>> = None;
     for (i, line) in text.lines().enumerate() {
         if line.starts_with("RX OK") {
@@ -85,7 +93,18 @@ pub fn read_log(file: &Path) -> Result<(Vec<LoggedCir>, usize), DataError> {
                 .map_err(|_| bad(i + 1, "HLP is not a number"))?;
             let threshold = u32::from_str_radix(field("NTH")?, 16)
                 .map_err(|_| bad(i + 1, "NTH is not a hexadecimal number"))?;
-            fp = Some((index, f64::from(threshold)));
+            let level = |key: &str| -> Result<f64, DataError> {
+                field(key)?
+                    .parse::<f64>()
+                    .ok()
+                    .filter(|v| v.is_finite())
+                    .ok_or_else(|| bad(i + 1, &format!("{key} is not a number")))
+            };
+            let levels = SignalLevels {
+                rx_dbm: level("RSL")?,
+                fp_dbm: level("FSL")?,
+            };
+            fp = Some((index, f64::from(threshold), levels));
         } else if let Some(n) = line.strip_prefix("Accum Len ") {
             if n.trim() != DUMP_TAPS.to_string() {
                 return Err(bad(i + 1, "expected an accumulator of 1016 taps"));
@@ -103,9 +122,10 @@ pub fn read_log(file: &Path) -> Result<(Vec<LoggedCir>, usize), DataError> {
             if t.len() == DUMP_TAPS {
                 let magnitudes = taps.take().unwrap_or_default();
                 match fp.take() {
-                    Some((fp_index, threshold)) => out.push(LoggedCir {
+                    Some((fp_index, threshold, levels)) => out.push(LoggedCir {
                         fp_index,
                         threshold,
+                        levels,
                         magnitudes,
                     }),
                     None => skipped += 1,
@@ -143,6 +163,15 @@ pub struct LabelCir {
     pub measured: CirFeatures,
     /// Medians of the simulated exchanges' features.
     pub simulated: CirFeatures,
+    /// Median RX − FP level gap the chip reported (RSL − FSL), dB.
+    pub measured_gap_db: f64,
+    /// Median RX − FP level gap of the simulated chip, dB.
+    pub simulated_gap_db: f64,
+}
+
+fn median_gap(levels: impl Iterator<Item = SignalLevels>) -> f64 {
+    let mut v: Vec<f64> = levels.map(|l| l.gap_db()).collect();
+    uwb_localize::math::median(&mut v).unwrap_or(f64::NAN)
 }
 
 fn medians(f: &[CirFeatures]) -> CirFeatures {
@@ -178,6 +207,7 @@ pub fn compare(data_dir: &Path, flat: &str, seeds: u64) -> Result<Vec<LabelCir>,
             .collect();
         let poses = placement_poses(&dir, &placements, id)?;
         let mut simulated = Vec::new();
+        let mut simulated_levels = Vec::new();
         simulate(
             &scenario,
             &world,
@@ -185,8 +215,9 @@ pub fn compare(data_dir: &Path, flat: &str, seeds: u64) -> Result<Vec<LabelCir>,
             &poses,
             logged.len(),
             seeds,
-            |mag, fp| {
+            |mag, fp, levels| {
                 simulated.extend(features(mag, fp));
+                simulated_levels.push(levels);
             },
         );
         rows.push(LabelCir {
@@ -195,6 +226,8 @@ pub fn compare(data_dir: &Path, flat: &str, seeds: u64) -> Result<Vec<LabelCir>,
             skipped,
             measured: medians(&measured),
             simulated: medians(&simulated),
+            measured_gap_db: median_gap(logged.iter().map(|c| c.levels)),
+            simulated_gap_db: median_gap(simulated_levels.into_iter()),
         });
     }
     Ok(rows)
@@ -234,7 +267,8 @@ fn placement_poses(
 }
 
 /// Runs `seeds` × `exchanges` exchanges of the placement of log `id` at `poses`, handing each
-/// simulated accumulator's window magnitudes and its FP_INDEX (accumulator index) to `each`.
+/// simulated accumulator's window magnitudes, its FP_INDEX (accumulator index) and the chip's levels
+/// to `each`.
 fn simulate(
     scenario: &Scenario,
     world: &World,
@@ -242,7 +276,7 @@ fn simulate(
     poses: &LinkPoses,
     exchanges: usize,
     seeds: u64,
-    mut each: impl FnMut(&[f64], f64),
+    mut each: impl FnMut(&[f64], f64, SignalLevels),
 ) {
     let mut mag = Vec::new();
     for seed in 0..seeds {
@@ -254,7 +288,7 @@ fn simulate(
             if let Some(cir) = o.cir.as_deref() {
                 mag.clear();
                 mag.extend(cir.taps.iter().map(|[re, im]| f64::from(re.hypot(*im))));
-                each(&mag, cir.diagnostics.fp_index);
+                each(&mag, cir.diagnostics.fp_index, cir.diagnostics.levels);
             }
         }
     }
@@ -355,7 +389,7 @@ pub fn fit_tail_time_scale(
             &poses,
             logged.len(),
             seeds,
-            |m, fp| simulated.add(m, fp),
+            |m, fp, _| simulated.add(m, fp),
         );
         let simulated = simulated
             .db()
@@ -399,11 +433,82 @@ pub fn markdown(rows: &[LabelCir]) -> String {
     s
 }
 
+/// The level gaps as a Markdown table: each log's RX − FP, measured and simulated, and each log's gap
+/// over the LOS log's (what the obstruction adds), measured and simulated.
+pub fn gap_markdown(rows: &[LabelCir]) -> String {
+    let mut s = String::from(
+        "| label | RX − FP, measured | simulated | Δ | over the LOS log's, measured | simulated | Δ |\n|---|---|---|---|---|---|---|\n",
+    );
+    let los = rows.iter().find(|r| r.label == "LOS");
+    for r in rows {
+        let (m, sim) = (r.measured_gap_db, r.simulated_gap_db);
+        s += &format!(
+            "| {} | {m:.2} dB | {sim:.2} dB | {:+.2} dB |",
+            r.label,
+            sim - m
+        );
+        match los.filter(|l| l.label != r.label) {
+            Some(l) => {
+                let (dm, ds) = (m - l.measured_gap_db, sim - l.simulated_gap_db);
+                s += &format!(" {dm:+.2} dB | {ds:+.2} dB | {:+.2} dB |\n", ds - dm);
+            }
+            None => s += " – | – | – |\n",
+        }
+    }
+    s
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::channel::LinkClass;
     use crate::channel::cir::LeadingEdge;
+
+    /// A log of one exchange whose `RX OK` line ends in `levels`, its accumulator all ones.
+    fn one_exchange_log(levels: &str) -> String {
+        let mut log = format!(
+            "RX OK WInd(0735), HLP(0748.9531), PSC(0279), NTH(060C), T(81BF), {levels}\nAccum Len {DUMP_TAPS}\n"
+        );
+        log += &"1, 0\n".repeat(DUMP_TAPS);
+        log
+    }
+
+    fn read_text(name: &str, text: &str) -> Result<(Vec<LoggedCir>, usize), DataError> {
+        let file = std::env::temp_dir().join(format!("uwbsim-{}-{name}.log", std::process::id()));
+        std::fs::write(&file, text).unwrap();
+        let read = read_log(&file);
+        std::fs::remove_file(&file).unwrap();
+        read
+    }
+
+    /// The levels of an `RX OK` line are read as the chip wrote them, and a line without one, or with
+    /// one that is not a number, is refused with its line named.
+    #[test]
+    fn the_logged_levels_are_read_and_a_missing_one_is_refused() {
+        let (logged, skipped) = read_text(
+            "ok",
+            &one_exchange_log("RSL(-079.0133), FSL(-088.9400), RSMPL(3D)"),
+        )
+        .unwrap();
+        assert_eq!((logged.len(), skipped), (1, 0));
+        assert_eq!(logged[0].levels.rx_dbm, -79.0133);
+        assert_eq!(logged[0].levels.fp_dbm, -88.94);
+        let missing = read_text("missing", &one_exchange_log("RSL(-079.0133), RSMPL(3D)"))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            missing.ends_with(":1: RX OK line without FSL(…)"),
+            "{missing}"
+        );
+        let garbled = read_text("garbled", &one_exchange_log("RSL(-7x), FSL(-088.9400)"))
+            .unwrap_err()
+            .to_string();
+        assert!(garbled.ends_with(":1: RSL is not a number"), "{garbled}");
+        let nan = read_text("nan", &one_exchange_log("RSL(NaN), FSL(-088.9400)"))
+            .unwrap_err()
+            .to_string();
+        assert!(nan.ends_with(":1: RSL is not a number"), "{nan}");
+    }
 
     /// The chip's reported first-path index (HLP) against the leading edge the simulated chip finds
     /// on the same accumulator with the chip's own threshold (NTH): in each of the three logs (LOS,
