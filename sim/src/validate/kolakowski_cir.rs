@@ -169,6 +169,7 @@ pub struct LabelCir {
     pub simulated_gap_db: f64,
 }
 
+/// The median RX − FP gap of `levels`, dB (NaN without any).
 fn median_gap(levels: impl Iterator<Item = SignalLevels>) -> f64 {
     let mut v: Vec<f64> = levels.map(|l| l.gap_db()).collect();
     uwb_localize::math::median(&mut v).unwrap_or(f64::NAN)
