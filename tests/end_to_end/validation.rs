@@ -317,7 +317,7 @@ fn the_hanyang_ground_bounce_dips_are_simulated() {
 /// The fit runs on 5 seeds (the command on 20); its grid steps by 0.05. The RX − FP gap each NLOS
 /// log adds over the LOS log's is held within 2 dB of the chip's. The LOS gap itself reads 2.2 dB
 /// under the chip's: the log holds arrivals 3–6 taps after the edge within 1–6 dB of its peak, where
-/// this placement's floor and ceiling bounces fall (0.97 and 1.26 m longer), 8–15 dB over the
+/// this placement's floor and ceiling bounces fall (0.97 and 1.26 m longer), 4–15 dB over the
 /// simulated ones.
 #[test]
 fn the_cir_features_follow_the_kolakowski_logs() {
